@@ -1,0 +1,37 @@
+"""The decorators every formula and loop body goes through.
+
+A physics function is scalar in and scalar (or tuple) out, uses ``math.*`` only,
+allocates nothing and carries no signature. ``physics`` compiles it with
+``numba.njit(inline="always")``: numba inlines it into ``prange`` loops on the CPU
+and numba-cuda compiles the same object as device code inside ``@cuda.jit``
+kernels, so each formula exists once for both backends.
+
+Literals are typed by the factories that build the formulas (``typed``), never
+written bare: a bare ``1.5`` is float64 in numba and would silently promote a
+float32 GPU kernel to float64.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numba import njit
+
+__all__ = ["physics", "typed", "cpu_kernel_options"]
+
+
+def physics(fn: Callable) -> Callable:
+    """Compile ``fn`` as an always-inlined, signature-free numba function."""
+    return njit(inline="always")(fn)
+
+
+def typed(dtype: type, *values: float) -> tuple:
+    """Return ``values`` as scalars of ``dtype`` (constants for a formula factory)."""
+    dt = np.dtype(dtype).type
+    return tuple(dt(v) for v in values)
+
+
+def cpu_kernel_options(fastmath: bool = False) -> dict:
+    """Options for CPU loop skeletons: parallel, optionally fastmath (opt-in, measured)."""
+    return {"parallel": True, "fastmath": fastmath, "nogil": True}

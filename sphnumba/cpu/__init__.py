@@ -1,0 +1,144 @@
+"""CPU backend: numba ``parallel=True`` loop skeletons.
+
+``sphnumba.cuda`` exposes the same names with the same signatures (tested).
+Arrays are numpy arrays; positions and vectors are shaped (dim, n).
+"""
+
+from __future__ import annotations
+
+from functools import cache, lru_cache
+
+import numpy as np
+from numba import njit, prange
+
+from .._jit import cpu_kernel_options
+from .._skeleton import body_arguments, skeleton_source
+from ..loops.traversal import particle_cell
+from ..physics.integrate import kick_drift
+
+NAME = "cpu"
+_OPTS = cpu_kernel_options()
+
+
+def available() -> tuple[bool, str]:
+    """Whether this backend can run here, and why not."""
+    return True, ""
+
+
+def asarray(host: np.ndarray) -> np.ndarray:
+    """Put a host array on this backend (a contiguous copy)."""
+    return np.ascontiguousarray(host).copy()
+
+
+def empty(shape, dtype) -> np.ndarray:
+    """Uninitialised array on this backend."""
+    return np.empty(shape, dtype=dtype)
+
+
+def to_host(a) -> np.ndarray:
+    """Copy of a backend array as numpy."""
+    return np.array(a, copy=True)
+
+
+def synchronize() -> None:
+    """Wait for queued work (nothing to wait for on the CPU)."""
+
+
+@cache
+def compile_body(body, name: str | None = None):
+    """Wrap a per-particle body in a parallel loop; returns ``launch(n, *args)``."""
+    args = body_arguments(body)
+    kname = name or f"{body.py_func.__name__}_loop"
+    src = skeleton_source(kname, args, ["for i in prange(n):"], f"body(i, {', '.join(args)})")
+    scope = {"prange": prange, "body": body}
+    exec(compile(src, f"<sphnumba.cpu:{kname}>", "exec"), scope)
+    return njit(**_OPTS)(scope[kname])
+
+
+@njit(**_OPTS)
+def fill(a, value):
+    """a[:] = value (1-D)."""
+    for k in prange(a.shape[0]):
+        a[k] = value
+
+
+@njit(cache=False)
+def bin_particles(n, pos, gf, gi, rank, cell, local, counts):
+    """Cell rank of each particle (``cell``), its slot within the cell (``local``) and the
+    count per cell; ``counts`` must be zero on entry. Serial, so the order is stable."""
+    for i in range(n):
+        r = rank[particle_cell(pos, i, gf, gi)]
+        cell[i] = r
+        local[i] = counts[r]
+        counts[r] += 1
+
+
+@njit(cache=False)
+def exclusive_scan(counts, start):
+    """start[r] = sum of counts[:r]."""
+    s = 0
+    for r in range(counts.shape[0]):
+        start[r] = s
+        s += counts[r]
+
+
+@njit(**_OPTS)
+def scatter_order(n, cell, local, start, order):
+    """order[k] = old index of the particle that goes to sorted slot k."""
+    for i in prange(n):
+        order[start[cell[i]] + local[i]] = i
+
+
+@njit(cache=False)
+def build_linked_list(n, cell, head, nxt):
+    """Per-cell singly linked lists (thesis's pointer method); ``head`` must be -1 on entry.
+    Lists run in increasing particle index."""
+    for i in range(n - 1, -1, -1):
+        r = cell[i]
+        nxt[i] = head[r]
+        head[r] = i
+
+
+@njit(**_OPTS)
+def permute_vector(n, order, src, dst):
+    """dst[:, k] = src[:, order[k]] for k < n (fields shaped (dim, n))."""
+    for k in prange(n):
+        o = order[k]
+        for a in range(src.shape[0]):
+            dst[a, k] = src[a, o]
+
+
+@njit(**_OPTS)
+def permute_scalar(n, order, src, dst):
+    """dst[k] = src[order[k]] for k < n."""
+    for k in prange(n):
+        dst[k] = src[order[k]]
+
+
+@njit(**_OPTS)
+def integrate(n, pos, vel, acc, dt, lo, hi, stats):
+    """Symplectic Euler, v += a dt then x += v dt (thesis algorithm 4.2), and the step's
+    statistics: stats = [max |v|^2, max |a|^2, particles outside [lo, hi) or NaN]."""
+    dim = pos.shape[0]
+    vmax = 0.0
+    amax = 0.0
+    bad = 0
+    for i in prange(n):
+        v2 = 0.0
+        a2 = 0.0
+        out = 0
+        for a in range(dim):
+            ai = acc[a, i]
+            xi, vi = kick_drift(pos[a, i], vel[a, i], ai, dt)
+            vel[a, i] = vi
+            pos[a, i] = xi
+            v2 += vi * vi
+            a2 += ai * ai
+            if not (xi >= lo[a] and xi < hi[a]):
+                out = 1
+        vmax = max(vmax, v2)
+        amax = max(amax, a2)
+        bad += out
+    stats[0] = vmax
+    stats[1] = amax
+    stats[2] = bad

@@ -1,0 +1,287 @@
+"""CUDA backend: numba-cuda kernels with the same names and signatures as ``sphnumba.cpu``.
+
+One thread per particle; particles stay in Z-order on the device; the only copy
+inside a step is the three-number statistics vector read by the host for the
+time step and the domain check. Under ``NUMBA_ENABLE_CUDASIM=1`` the same code
+runs in numba's CUDA simulator (loop bodies then run as CPU-compiled functions
+on the simulator's arrays).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache, lru_cache
+
+import numpy as np
+from numba import config, from_dtype
+
+from .._skeleton import body_arguments, skeleton_source
+from ..loops.traversal import particle_cell
+from ..physics.integrate import kick_drift
+from ._compat import import_numba_cuda
+
+cuda = import_numba_cuda()
+
+NAME = "cuda"
+SIMULATOR = bool(config.ENABLE_CUDASIM)
+TPB = 128  # threads per block of the per-particle kernels
+# Under the simulator, helpers that take arrays run as plain Python on its arrays.
+_particle_cell = particle_cell.py_func if SIMULATOR else particle_cell
+SCAN_TPB = 1024  # threads per block of the scan
+
+
+def available() -> tuple[bool, str]:
+    """Whether a CUDA device can be used here, and why not."""
+    try:
+        ok = cuda.is_available()
+    except Exception as e:  # driver or library missing
+        return False, f"the CUDA driver could not be loaded ({e})"
+    if not ok:
+        return False, "no CUDA GPU or driver was found (numba.cuda.is_available() is False)"
+    return True, ""
+
+
+def asarray(host: np.ndarray):
+    """Copy a host array to the device."""
+    return cuda.to_device(np.ascontiguousarray(host))
+
+
+def empty(shape, dtype):
+    """Uninitialised device array."""
+    return cuda.device_array(shape, dtype=dtype)
+
+
+def to_host(a) -> np.ndarray:
+    """Copy a device array to the host."""
+    return a.copy_to_host()
+
+
+def synchronize() -> None:
+    """Wait for all queued kernels."""
+    cuda.synchronize()
+
+
+def _blocks(n: int, tpb: int = TPB) -> int:
+    return max(1, (n + tpb - 1) // tpb)
+
+
+def _unwrap(a):
+    return getattr(a, "_ary", a)
+
+
+class _Launcher:
+    """Calls a one-thread-per-particle kernel as ``launch(n, *args)``."""
+
+    def __init__(self, kernel, name: str):
+        self.kernel = kernel
+        self.__name__ = name
+        self._configured: dict[int, object] = {}
+
+    def __call__(self, n, *args):
+        if n <= 0:
+            return
+        nb = _blocks(n)
+        k = self._configured.get(nb)
+        if k is None:
+            k = self._configured[nb] = self.kernel[nb, TPB]
+        k(n, *args)
+
+
+@cache
+def compile_body(body, name: str | None = None):
+    """Wrap a per-particle body in a one-thread-per-particle kernel; ``launch(n, *args)``."""
+    args = body_arguments(body)
+    kname = name or f"{body.py_func.__name__}_kernel"
+    passed = [f"_u({a})" for a in args] if SIMULATOR else args
+    src = skeleton_source(kname, args, ["i = cuda.grid(1)", "if i < n:"],
+                          f"body(i, {', '.join(passed)})")
+    scope = {"cuda": cuda, "body": body, "_u": _unwrap}
+    exec(compile(src, f"<sphnumba.cuda:{kname}>", "exec"), scope)
+    return _Launcher(cuda.jit(scope[kname]), kname)
+
+
+@cuda.jit
+def _fill(a, value):
+    k = cuda.grid(1)
+    if k < a.shape[0]:
+        a[k] = value
+
+
+def fill(a, value):
+    """a[:] = value (1-D)."""
+    _fill[_blocks(a.shape[0]), TPB](a, value)
+
+
+@cuda.jit
+def _bin(n, pos, gf, gi, rank, cell, local, counts):
+    i = cuda.grid(1)
+    if i < n:
+        r = rank[_particle_cell(pos, i, gf, gi)]
+        cell[i] = r
+        local[i] = cuda.atomic.add(counts, r, 1)
+
+
+def bin_particles(n, pos, gf, gi, rank, cell, local, counts):
+    """Cell rank of each particle, its slot within the cell, count per cell (``counts``
+    zero on entry). Slots within a cell come from atomics, so their order varies."""
+    _bin[_blocks(n), TPB](n, pos, gf, gi, rank, cell, local, counts)
+
+
+@cuda.jit
+def _scan_block(src, dst, sums, n):
+    sh = cuda.shared.array(SCAN_TPB, dtype=np.int32)
+    t = cuda.threadIdx.x
+    i = cuda.blockIdx.x * SCAN_TPB + t
+    v = src[i] if i < n else 0
+    sh[t] = v
+    cuda.syncthreads()
+    off = 1
+    while off < SCAN_TPB:
+        x = sh[t - off] if t >= off else 0
+        cuda.syncthreads()
+        sh[t] += x
+        cuda.syncthreads()
+        off *= 2
+    if i < n:
+        dst[i] = sh[t] - v
+    if t == SCAN_TPB - 1:
+        sums[cuda.blockIdx.x] = sh[t]
+
+
+@cuda.jit
+def _add_block_offsets(dst, offsets, n):
+    i = cuda.grid(1)
+    if i < n:
+        dst[i] += offsets[i // SCAN_TPB]
+
+
+@lru_cache(maxsize=8)
+def _scan_levels(n: int) -> tuple:
+    levels = []
+    while True:
+        nb = _blocks(n, SCAN_TPB)
+        levels.append((cuda.device_array(nb, np.int32), cuda.device_array(nb, np.int32)))
+        if nb == 1:
+            return tuple(levels)
+        n = nb
+
+
+def _scan(src, dst, n, levels, k):
+    nb = _blocks(n, SCAN_TPB)
+    sums, offsets = levels[k]
+    _scan_block[nb, SCAN_TPB](src, dst, sums, n)
+    if nb > 1:
+        _scan(sums, offsets, nb, levels, k + 1)
+        _add_block_offsets[_blocks(n), TPB](dst, offsets, n)
+
+
+def exclusive_scan(counts, start):
+    """start[r] = sum of counts[:r] (block scan, recursive over block sums)."""
+    n = counts.shape[0]
+    _scan(counts, start, n, _scan_levels(n), 0)
+
+
+@cuda.jit
+def _scatter(n, cell, local, start, order):
+    i = cuda.grid(1)
+    if i < n:
+        order[start[cell[i]] + local[i]] = i
+
+
+def scatter_order(n, cell, local, start, order):
+    """order[k] = old index of the particle that goes to sorted slot k."""
+    _scatter[_blocks(n), TPB](n, cell, local, start, order)
+
+
+@cuda.jit
+def _link(n, cell, head, nxt):
+    i = cuda.grid(1)
+    if i < n:
+        nxt[i] = cuda.atomic.exch(head, cell[i], i)
+
+
+def build_linked_list(n, cell, head, nxt):
+    """Per-cell linked lists built with atomic exchange (``head`` -1 on entry); list
+    order varies from run to run."""
+    _link[_blocks(n), TPB](n, cell, head, nxt)
+
+
+@cuda.jit
+def _permute_vector(n, order, src, dst):
+    k = cuda.grid(1)
+    if k < n:
+        o = order[k]
+        for a in range(src.shape[0]):
+            dst[a, k] = src[a, o]
+
+
+def permute_vector(n, order, src, dst):
+    """dst[:, k] = src[:, order[k]] for k < n (fields shaped (dim, n))."""
+    _permute_vector[_blocks(n), TPB](n, order, src, dst)
+
+
+@cuda.jit
+def _permute_scalar(n, order, src, dst):
+    k = cuda.grid(1)
+    if k < n:
+        dst[k] = src[order[k]]
+
+
+def permute_scalar(n, order, src, dst):
+    """dst[k] = src[order[k]] for k < n."""
+    _permute_scalar[_blocks(n), TPB](n, order, src, dst)
+
+
+@cache
+def _integrate_kernel(dtype):
+    nbt = from_dtype(np.dtype(dtype))
+    zero = np.dtype(dtype).type(0)
+    one = np.dtype(dtype).type(1)
+
+    @cuda.jit
+    def kernel(n, pos, vel, acc, dt, lo, hi, stats):
+        sv = cuda.shared.array(TPB, dtype=nbt)
+        sa = cuda.shared.array(TPB, dtype=nbt)
+        sb = cuda.shared.array(TPB, dtype=nbt)
+        t = cuda.threadIdx.x
+        i = cuda.grid(1)
+        v2 = zero
+        a2 = zero
+        out = zero
+        if i < n:
+            for a in range(pos.shape[0]):
+                ai = acc[a, i]
+                xi, vi = kick_drift(pos[a, i], vel[a, i], ai, dt)
+                vel[a, i] = vi
+                pos[a, i] = xi
+                v2 += vi * vi
+                a2 += ai * ai
+                if not (xi >= lo[a] and xi < hi[a]):
+                    out = one
+        sv[t] = v2
+        sa[t] = a2
+        sb[t] = out
+        cuda.syncthreads()
+        s = TPB // 2
+        while s > 0:
+            if t < s:
+                sv[t] = max(sv[t], sv[t + s])
+                sa[t] = max(sa[t], sa[t + s])
+                sb[t] += sb[t + s]
+            cuda.syncthreads()
+            s //= 2
+        if t == 0:
+            cuda.atomic.max(stats, 0, sv[0])
+            cuda.atomic.max(stats, 1, sa[0])
+            if sb[0] > zero:
+                cuda.atomic.add(stats, 2, sb[0])
+
+    return kernel
+
+
+def integrate(n, pos, vel, acc, dt, lo, hi, stats):
+    """Symplectic Euler and the step statistics [max |v|^2, max |a|^2, particles outside
+    [lo, hi) or NaN], as ``sphnumba.cpu.integrate``."""
+    _fill[1, TPB](stats, 0)
+    _integrate_kernel(np.dtype(pos.dtype).type)[_blocks(n), TPB](n, pos, vel, acc, dt, lo, hi,
+                                                                 stats)

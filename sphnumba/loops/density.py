@@ -1,0 +1,175 @@
+"""Density bodies: summation (thesis eq. 2.16), its Shepard-normalised form (eq. 2.19),
+and the Akinci et al. (2012) boundary volume psi_b.
+
+Signature shared by the fluid density bodies::
+
+    body(i, prm, pos, m, rho_in, rho_out, p, gf, gi, rank, ca, cb, bpos, bpsi, bca, bcb)
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+from .._jit import physics, typed
+from ..physics import params as P
+from ..physics.eos import make_tait
+from ..physics.kernels import kernel_shape
+from .traversal import make_traversal
+
+
+@cache
+def make_density_body(
+    dim: int, dtype: type, kernel: str, traversal: str, has_boundary: bool,
+    normalise: bool, clamp_negative: bool,
+):
+    """Density of fluid particle i, then its Tait pressure.
+
+    normalise=False: rho_i = sum_j m_j W_ij + sum_b psi_b W_ib (``rho_in`` unused).
+    normalise=True:  rho_i = (sum_j m_j W_ij + sum_b psi_b W_ib)
+                             / (sum_j m_j/rho_j W_ij + sum_b psi_b/rho0 W_ib),
+    with rho_j = ``rho_in`` from a summation pass (Shepard filter, thesis eq. 2.19).
+    """
+    f = kernel_shape(kernel, dim, dtype).f
+    t = make_traversal(traversal, dim, dtype)
+    tb = make_traversal("ranges", dim, dtype)
+    load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
+    b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    tait = make_tait(dtype, clamp_negative)
+    (zero,) = typed(dtype, 0)
+
+    @physics
+    def density(i, prm, pos, m, rho_in, rho_out, p, gf, gi, rank, ca, cb, bpos, bpsi, bca, bcb):
+        xi, yi, zi = load(pos, i)
+        cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
+        inv_h = prm[P.INV_H]
+        s2 = prm[P.SUPPORT2]
+        num = zero
+        den = zero
+        for k in range(ncells):
+            r = cell_rank_at(k, cx, cy, cz, gi, rank)
+            j, stop = span(ca, cb, r)
+            while more(j, stop):
+                xj, yj, zj = load(pos, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 < s2:
+                    w = m[j] * f(math.sqrt(r2) * inv_h)
+                    num += w
+                    if normalise:
+                        den += w / rho_in[j]
+                j = advance(cb, j)
+        if has_boundary:
+            for k in range(b_ncells):
+                r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
+                j, stop = b_span(bca, bcb, r)
+                while b_more(j, stop):
+                    xj, yj, zj = load(bpos, j)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 < s2:
+                        w = bpsi[j] * f(math.sqrt(r2) * inv_h)
+                        num += w
+                        if normalise:
+                            den += w * prm[P.INV_RHO0]
+                    j = b_advance(bcb, j)
+        rho = num * prm[P.W_NORM]
+        if normalise:
+            rho = num / den
+        rho_out[i] = rho
+        p[i] = tait(rho, prm[P.INV_RHO0], prm[P.TAIT_B])
+
+    return density
+
+
+@cache
+def make_boundary_volume_body(dim: int, dtype: type, kernel: str):
+    """psi_b = rho0 / sum_k W_bk over boundary neighbours k, self included
+    (Akinci et al. 2012, eq. 4-5). Signature ``(i, prm, bpos, bpsi, gf, gi, rank, bca, bcb)``."""
+    f = kernel_shape(kernel, dim, dtype).f
+    tb = make_traversal("ranges", dim, dtype)
+    load, cell_of, b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()
+    (zero,) = typed(dtype, 0)
+
+    @physics
+    def boundary_volume(i, prm, bpos, bpsi, gf, gi, rank, bca, bcb):
+        xi, yi, zi = load(bpos, i)
+        cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
+        inv_h = prm[P.INV_H]
+        s2 = prm[P.SUPPORT2]
+        acc = zero
+        for k in range(b_ncells):
+            r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
+            j, stop = b_span(bca, bcb, r)
+            while b_more(j, stop):
+                xj, yj, zj = load(bpos, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 < s2:
+                    acc += f(math.sqrt(r2) * inv_h)
+                j = b_advance(bcb, j)
+        bpsi[i] = prm[P.RHO0] / (acc * prm[P.W_NORM])
+
+    return boundary_volume
+
+
+@cache
+def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
+                            clamp_negative: bool):
+    """Wall pressure extrapolated from the fluid (Adami, Hu & Adams 2012, eq. 27), for a
+    static wall (a_w = 0):
+
+        p_w = (sum_f p_f W_wf + g . sum_f rho_f (x_w - x_f) W_wf) / sum_f W_wf,
+
+    then rho_w from the inverse Tait equation (eq. 28). Writes ``bpr2[w] = p_w / rho_w^2``,
+    the wall's share of the symmetric pressure term, and the wall mass
+    ``bmass[w] = rho_w V_w`` that the next density summation uses, so that fluid next to
+    a wall sees the density the wall stands for. Signature
+    ``(i, prm, bpos, bvol, bmass, bpr2, pos, rho, p, gf, gi, rank, ca, cb)``.
+    """
+    f = kernel_shape(kernel, dim, dtype).f
+    t = make_traversal(traversal, dim, dtype)
+    load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
+    zero, one, inv_gamma = typed(dtype, 0, 1, 1.0 / 7.0)
+
+    @physics
+    def wall_pressure(i, prm, bpos, bvol, bmass, bpr2, pos, rho, p, gf, gi, rank, ca, cb):
+        xi, yi, zi = load(bpos, i)
+        cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
+        inv_h = prm[P.INV_H]
+        s2 = prm[P.SUPPORT2]
+        gx = prm[P.GX]
+        gy = prm[P.GY]
+        gz = prm[P.GZ]
+        sw = zero
+        sp = zero
+        for k in range(ncells):
+            r = cell_rank_at(k, cx, cy, cz, gi, rank)
+            j, stop = span(ca, cb, r)
+            while more(j, stop):
+                xj, yj, zj = load(pos, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 < s2:
+                    w = f(math.sqrt(r2) * inv_h)
+                    sw += w
+                    sp += (p[j] + rho[j] * (gx * dx + gy * dy + gz * dz)) * w
+                j = advance(cb, j)
+        pw = zero
+        if sw > zero:
+            pw = sp / sw
+        if clamp_negative and pw < zero:
+            pw = zero
+        rw = prm[P.RHO0] * math.pow(pw / prm[P.TAIT_B] + one, inv_gamma)
+        bpr2[i] = pw / (rw * rw)
+        bmass[i] = rw * bvol[i]
+
+    return wall_pressure

@@ -1,0 +1,132 @@
+"""Acceleration of fluid particle i: gravity, symmetric pressure force (thesis eq. 2.20),
+Monaghan artificial and Morris laminar viscosity, Akinci boundary forces.
+
+Signature::
+
+    body(i, prm, pos, vel, rho, p, m, acc, gf, gi, rank, ca, cb, bpos, bpsi, bca, bcb, bpr2)
+
+Only the terms the scene needs are compiled (``pressure``, ``artificial``,
+``laminar``, ``has_boundary``, ``wall_viscosity``); ``pressure=False`` gives the
+non-pressure accelerations that PCISPH and IISPH start from.
+
+Wall pressure (``walls``): "adami" takes p_w/rho_w^2 from ``bpr2`` (extrapolated each
+step, Adami et al. 2012); "mirror" uses p_w = p_i, rho_w = rho_i (Band et al. 2018).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+from .._jit import physics, typed
+from ..physics import params as P
+from ..physics.kernels import kernel_shape
+from ..physics.terms import make_terms
+from .traversal import make_traversal
+
+
+@cache
+def make_forces_body(
+    dim: int, dtype: type, kernel: str, traversal: str, has_boundary: bool,
+    pressure: bool, artificial: bool, laminar: bool, wall_viscosity: bool,
+    walls: str = "adami",
+):
+    """Build the acceleration body for one feature set (see module docstring)."""
+    g = kernel_shape(kernel, dim, dtype).g
+    t = make_traversal(traversal, dim, dtype)
+    tb = make_traversal("ranges", dim, dtype)
+    load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
+    b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    terms = make_terms(dtype)
+    pressure_pair = terms["pressure_pair"]
+    av_pair = terms["artificial_viscosity_pair"]
+    lam_pair = terms["laminar_viscosity_pair"]
+    bp_pair = terms["boundary_pressure_pair"]
+    adami = walls == "adami"
+    if walls not in ("adami", "mirror"):
+        raise ValueError(f"walls must be 'adami' or 'mirror', got {walls!r}")
+    mean = terms["mean"]
+    (zero,) = typed(dtype, 0)
+    three_d = dim == 3
+
+    @physics
+    def forces(i, prm, pos, vel, rho, p, m, acc, gf, gi, rank, ca, cb, bpos, bpsi, bca, bcb,
+               bpr2):
+        xi, yi, zi = load(pos, i)
+        ui, vi, wi = load(vel, i)
+        cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
+        inv_h = prm[P.INV_H]
+        s2 = prm[P.SUPPORT2]
+        gnorm = prm[P.G_NORM]
+        h = prm[P.H]
+        c0 = prm[P.C0]
+        eps2 = prm[P.EPS2]
+        rho_i = rho[i]
+        pi_rho2 = p[i] / (rho_i * rho_i)
+        ax = prm[P.GX]
+        ay = prm[P.GY]
+        az = prm[P.GZ]
+        for k in range(ncells):
+            r = cell_rank_at(k, cx, cy, cz, gi, rank)
+            j, stop = span(ca, cb, r)
+            while more(j, stop):
+                xj, yj, zj = load(pos, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 < s2 and j != i:
+                    gw = gnorm * g(math.sqrt(r2) * inv_h)
+                    coef = zero
+                    rho_j = rho[j]
+                    if pressure:
+                        coef += pressure_pair(pi_rho2, p[j] / (rho_j * rho_j), m[j])
+                    if artificial or laminar:
+                        uj, vj, wj = load(vel, j)
+                        du = ui - uj
+                        dv = vi - vj
+                        dw = wi - wj
+                        if artificial:
+                            vdotr = du * dx + dv * dy + dw * dz
+                            coef += av_pair(vdotr, r2, mean(rho_i, rho_j), m[j],
+                                            prm[P.ALPHA], c0, h, eps2)
+                        if laminar:
+                            lv = lam_pair(gw * r2, r2, rho_i, rho_j, m[j], prm[P.NU], eps2)
+                            ax += lv * du
+                            ay += lv * dv
+                            az += lv * dw
+                    ax += coef * gw * dx
+                    ay += coef * gw * dy
+                    az += coef * gw * dz
+                j = advance(cb, j)
+        if has_boundary:
+            for k in range(b_ncells):
+                r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
+                j, stop = b_span(bca, bcb, r)
+                while b_more(j, stop):
+                    xj, yj, zj = load(bpos, j)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 < s2:
+                        gw = gnorm * g(math.sqrt(r2) * inv_h)
+                        coef = zero
+                        if pressure and adami:
+                            coef += pressure_pair(pi_rho2, bpr2[j], bpsi[j])
+                        elif pressure:
+                            coef += bp_pair(pi_rho2, bpsi[j])
+                        if wall_viscosity:
+                            vdotr = ui * dx + vi * dy + wi * dz
+                            coef += av_pair(vdotr, r2, rho_i, bpsi[j], prm[P.WALL_ALPHA],
+                                            c0, h, eps2)
+                        ax += coef * gw * dx
+                        ay += coef * gw * dy
+                        az += coef * gw * dz
+                    j = b_advance(bcb, j)
+        acc[0, i] = ax
+        acc[1, i] = ay
+        if three_d:
+            acc[2, i] = az
+
+    return forces

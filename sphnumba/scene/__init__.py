@@ -1,0 +1,5 @@
+"""Scene description: what a case needs (geometry, material, forces)."""
+
+from .scene import BoxTank, Fluid, FluidBlock, Scene, SceneError
+
+__all__ = ["Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError"]

@@ -1,0 +1,373 @@
+"""Typed, validated scene description and its conversion to particles.
+
+Conventions: SI units; the last axis points up (y in 2D, z in 3D); gravity
+defaults to -9.81 m/s^2 along it. Particles of a fluid block sit on a lattice of
+spacing ``dx``; wall particles of a box tank continue that lattice outside the
+tank's inner faces (Akinci et al. 2012 boundary particles).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..physics.eos import hydrostatic_density
+from ..physics.kernels import KERNELS
+from .lattice import lattice_points, shell_points
+
+SIDES = {
+    2: ("x-", "x+", "y-", "y+"),
+    3: ("x-", "x+", "y-", "y+", "z-", "z+"),
+}
+SIDE_ALIASES = {"left": "x-", "right": "x+", "bottom": "-up", "top": "+up",
+                "front": "y-", "back": "y+"}
+
+
+class SceneError(ValueError):
+    """A scene parameter is invalid; the message says which, its value and what is allowed."""
+
+
+def _vec(name: str, value, dim: int) -> tuple[float, ...]:
+    try:
+        v = tuple(float(x) for x in value)
+    except TypeError as e:
+        raise SceneError(f"{name} must be a sequence of {dim} numbers, got {value!r}") from e
+    if len(v) != dim:
+        raise SceneError(f"{name} must have {dim} components for a {dim}D scene, got {len(v)}")
+    if not all(math.isfinite(x) for x in v):
+        raise SceneError(f"{name} must be finite, got {v}")
+    return v
+
+
+def _positive(name: str, value, allow_zero: bool = False) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as e:
+        raise SceneError(f"{name} must be a number, got {value!r}") from e
+    if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
+        allowed = ">= 0" if allow_zero else "> 0"
+        raise SceneError(f"{name} must be finite and {allowed}, got {value!r}")
+    return x
+
+
+@dataclass(frozen=True)
+class Fluid:
+    """Fluid material.
+
+    rho0: rest density [kg/m^3]; nu: laminar kinematic viscosity [m^2/s] (Morris 1997;
+    0 switches the term off); alpha: Monaghan artificial viscosity [-] (0 = off);
+    wall_alpha: artificial viscosity against walls [-] (0 = free slip, None = alpha).
+    """
+
+    rho0: float = 1000.0
+    nu: float = 0.0
+    alpha: float = 0.02
+    wall_alpha: float | None = None
+
+    def __post_init__(self) -> None:
+        _positive("Fluid.rho0", self.rho0)
+        _positive("Fluid.nu", self.nu, allow_zero=True)
+        _positive("Fluid.alpha", self.alpha, allow_zero=True)
+        if self.wall_alpha is not None:
+            _positive("Fluid.wall_alpha", self.wall_alpha, allow_zero=True)
+        if self.alpha > 1.0:
+            raise SceneError(f"Fluid.alpha = {self.alpha} is outside the usual 0..1 range")
+
+    @property
+    def wall_alpha_value(self) -> float:
+        """Artificial viscosity used against walls."""
+        return self.alpha if self.wall_alpha is None else self.wall_alpha
+
+
+@dataclass(frozen=True)
+class FluidBlock:
+    """A box [lo, hi) [m] filled with fluid on the dx lattice, at rest.
+
+    hydrostatic: start from the hydrostatic state (density from the Tait equation
+    at each particle's depth below the block's top, mass = density * dx^d).
+    """
+
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+    hydrostatic: bool = True
+
+
+@dataclass(frozen=True)
+class BoxTank:
+    """A box tank of wall particles whose inner faces are [lo, hi] [m].
+
+    open: sides without a wall, from "x-", "x+", "y-", "y+", "z-", "z+" (or "top",
+    "bottom", "left", "right", "front", "back"); layers: wall thickness in particles
+    (default: enough rows to fill the kernel support).
+    """
+
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+    open: tuple[str, ...] = ("top",)
+    layers: int | None = None
+
+
+@dataclass
+class Scene:
+    """Everything a case needs: dimension, spacing, domain, material, blocks, walls, gravity.
+
+    dim: 2 or 3; dx: particle spacing [m]; h_factor: smoothing length h = h_factor dx
+    (1.0 .. 2.0); kernel: "cubic_spline" | "wendland_c2" (support 2h);
+    domain: (lo, hi) box [m] that every particle must stay in (default: the walls'
+    bounding box, extended above open tops); c0: speed of sound [m/s] (default
+    10 x max_speed, so that density varies by about 1 %); max_speed: expected largest
+    flow speed [m/s] (default sqrt(2 g H_fall)); gravity [m/s^2].
+    """
+
+    dim: int
+    dx: float
+    fluid: Fluid = field(default_factory=Fluid)
+    h_factor: float = 1.3
+    kernel: str = "cubic_spline"
+    domain: tuple | None = None
+    gravity: tuple[float, ...] | None = None
+    c0: float | None = None
+    max_speed: float | None = None
+    blocks: list[FluidBlock] = field(default_factory=list)
+    tanks: list[BoxTank] = field(default_factory=list)
+    name: str = "scene"
+
+    def __post_init__(self) -> None:
+        if self.dim not in (2, 3):
+            raise SceneError(f"Scene.dim must be 2 or 3, got {self.dim!r}")
+        self.dx = _positive("Scene.dx", self.dx)
+        self.h_factor = _positive("Scene.h_factor", self.h_factor)
+        if not 1.0 <= self.h_factor <= 2.0:
+            raise SceneError(f"Scene.h_factor must be within 1.0 .. 2.0, got {self.h_factor}")
+        if self.kernel not in KERNELS:
+            raise SceneError(f"Scene.kernel must be one of {KERNELS}, got {self.kernel!r}")
+        if not isinstance(self.fluid, Fluid):
+            raise SceneError(f"Scene.fluid must be a Fluid, got {type(self.fluid).__name__}")
+        if self.gravity is None:
+            self.gravity = (0.0,) * (self.dim - 1) + (-9.81,)
+        self.gravity = _vec("Scene.gravity", self.gravity, self.dim)
+        if self.c0 is not None:
+            self.c0 = _positive("Scene.c0", self.c0)
+        if self.max_speed is not None:
+            self.max_speed = _positive("Scene.max_speed", self.max_speed)
+        if self.domain is not None:
+            self.domain = self._box("Scene.domain", *self.domain)
+        blocks, tanks = list(self.blocks), list(self.tanks)
+        self.blocks, self.tanks = [], []
+        for b in blocks:
+            self.add_block(b)
+        for t in tanks:
+            self.add_tank(t)
+
+    # -- building ---------------------------------------------------------------
+    def _box(self, name: str, lo, hi) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        lo = _vec(f"{name} lo", lo, self.dim)
+        hi = _vec(f"{name} hi", hi, self.dim)
+        if any(h <= l for l, h in zip(lo, hi, strict=True)):
+            raise SceneError(f"{name} needs lo < hi on every axis, got lo={lo}, hi={hi}")
+        return lo, hi
+
+    def add_block(self, block: FluidBlock | None = None, *, lo=None, hi=None,
+                  hydrostatic: bool = True) -> Scene:
+        """Add a fluid block (a FluidBlock, or lo/hi corners [m]); returns self."""
+        if block is None:
+            block = FluidBlock(lo, hi, hydrostatic)
+        elif isinstance(block, dict):
+            block = FluidBlock(**block)
+        lo, hi = self._box("FluidBlock", block.lo, block.hi)
+        if min(h - l for l, h in zip(lo, hi, strict=True)) < self.dx:
+            raise SceneError(f"FluidBlock {lo}..{hi} is thinner than dx = {self.dx}")
+        self.blocks.append(dataclasses.replace(block, lo=lo, hi=hi))
+        return self
+
+    def add_tank(self, tank: BoxTank | None = None, *, lo=None, hi=None, open=("top",),
+                 layers: int | None = None) -> Scene:
+        """Add a box tank (a BoxTank, or its inner corners lo/hi [m]); returns self."""
+        if tank is None:
+            tank = BoxTank(lo, hi, tuple(open), layers)
+        elif isinstance(tank, dict):
+            tank = BoxTank(**tank)
+        lo, hi = self._box("BoxTank", tank.lo, tank.hi)
+        opened = tuple(self._side(s) for s in tank.open)
+        layers = tank.layers
+        if layers is not None and (not isinstance(layers, int) or not 1 <= layers <= 10):
+            raise SceneError(f"BoxTank.layers must be an integer 1 .. 10, got {layers!r}")
+        self.tanks.append(BoxTank(lo, hi, opened, layers))
+        return self
+
+    def _side(self, s: str) -> str:
+        up = "xyz"[self.dim - 1]
+        s = SIDE_ALIASES.get(s, s)
+        s = s.replace("-up", f"{up}-").replace("+up", f"{up}+")
+        if s not in SIDES[self.dim]:
+            raise SceneError(
+                f"unknown tank side {s!r}; allowed: {', '.join(SIDES[self.dim])}, "
+                f"{', '.join(SIDE_ALIASES)}"
+            )
+        return s
+
+    # -- derived quantities --------------------------------------------------------
+    @property
+    def h(self) -> float:
+        """Smoothing length [m]."""
+        return self.h_factor * self.dx
+
+    @property
+    def support(self) -> float:
+        """Kernel support radius 2h [m]."""
+        return 2.0 * self.h
+
+    def default_layers(self) -> int:
+        """Wall rows needed to fill the kernel support."""
+        return max(1, math.ceil(self.support / self.dx - 1e-9))
+
+    def fall_height(self) -> float:
+        """Vertical extent from the lowest wall/fluid face to the highest fluid top [m]."""
+        if not self.blocks:
+            return 0.0
+        up = self.dim - 1
+        top = max(b.hi[up] for b in self.blocks)
+        bottoms = [b.lo[up] for b in self.blocks] + [t.lo[up] for t in self.tanks]
+        return top - min(bottoms)
+
+    def speed_of_sound(self) -> float:
+        """c0 [m/s]: given, or 10 x the expected maximum speed (Becker & Teschner 2007)."""
+        if self.c0 is not None:
+            return self.c0
+        g = math.sqrt(sum(x * x for x in self.gravity))
+        u = self.max_speed if self.max_speed is not None else math.sqrt(2 * g * self.fall_height())
+        if u <= 0:
+            raise SceneError(
+                "cannot derive the speed of sound: no gravity or no fall height; "
+                "set Scene.c0 or Scene.max_speed"
+            )
+        return 10.0 * u
+
+    def domain_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The box particles must stay in [m]."""
+        if self.domain is not None:
+            return np.array(self.domain[0]), np.array(self.domain[1])
+        los, his = [], []
+        pad = self.support
+        for t in self.tanks:
+            layers = (t.layers or self.default_layers()) * self.dx
+            lo = np.array(t.lo) - layers - pad
+            hi = np.array(t.hi) + layers + pad
+            for s in t.open:
+                a = "xyz".index(s[0])
+                extent = t.hi[a] - t.lo[a]
+                if s[1] == "+":
+                    hi[a] += 0.5 * extent
+                else:
+                    lo[a] -= 0.5 * extent
+            los.append(lo)
+            his.append(hi)
+        for b in self.blocks:
+            los.append(np.array(b.lo) - pad)
+            his.append(np.array(b.hi) + pad)
+        if not los:
+            raise SceneError("the scene is empty: add a fluid block (Scene.add_block)")
+        return np.min(los, axis=0), np.max(his, axis=0)
+
+    def to_dict(self) -> dict:
+        """Plain-data form (for files and attributes)."""
+        d = dataclasses.asdict(self)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Scene:
+        """Inverse of ``to_dict``."""
+        d = dict(d)
+        d["fluid"] = Fluid(**d.get("fluid", {}))
+        d["blocks"] = [FluidBlock(**b) for b in d.get("blocks", [])]
+        d["tanks"] = [BoxTank(**t) for t in d.get("tanks", [])]
+        return cls(**d)
+
+    # -- particles -------------------------------------------------------------------
+    def build(self) -> BuiltScene:
+        """Sample the scene into particles (host numpy, float64) and check it is runnable."""
+        if not self.blocks:
+            raise SceneError("the scene has no fluid: add a fluid block (Scene.add_block)")
+        dx, dim = self.dx, self.dim
+        c0 = self.speed_of_sound()
+        rho0 = self.fluid.rho0
+        g = math.sqrt(sum(x * x for x in self.gravity))
+        up = dim - 1
+        pos, rho = [], []
+        for b in self.blocks:
+            pts = lattice_points(b.lo, b.hi, dx)
+            if b.hydrostatic and g > 0:
+                depth = b.hi[up] - pts[up]
+                r = hydrostatic_density(rho0, c0, depth, g)
+            else:
+                r = np.full(pts.shape[1], rho0)
+            pos.append(pts)
+            rho.append(r)
+        fpos = np.concatenate(pos, axis=1)
+        frho = np.concatenate(rho)
+        walls = []
+        for t in self.tanks:
+            closed = np.ones((dim, 2), dtype=bool)
+            for s in t.open:
+                closed["xyz".index(s[0]), 0 if s[1] == "-" else 1] = False
+            walls.append(shell_points(t.lo, t.hi, dx, t.layers or self.default_layers(), closed))
+        bpos = np.concatenate(walls, axis=1) if walls else np.zeros((dim, 0))
+        lo, hi = self.domain_box()
+        for what, p in (("fluid", fpos), ("wall", bpos)):
+            outside = ~np.all((p >= lo[:, None]) & (p < hi[:, None]), axis=0)
+            if outside.any():
+                k = int(np.argmax(outside))
+                raise SceneError(
+                    f"{int(outside.sum())} {what} particles lie outside the domain {tuple(lo)}.."
+                    f"{tuple(hi)} (first at {tuple(p[:, k])}); enlarge Scene.domain"
+                )
+        _check_overlap(self)
+        # Tank walls continue the fluid lattice and fill the kernel support, so each wall
+        # particle stands for the lattice volume dx^d.
+        bvol = np.full(bpos.shape[1], dx**dim)
+        return BuiltScene(self, fpos, frho, frho * dx**dim, bpos, bvol, c0, lo, hi)
+
+
+def _check_overlap(scene: Scene) -> None:
+    """Each fluid block must lie inside a tank's inner box or clear of its walls."""
+    eps = 1e-9 * scene.dx
+    for b in scene.blocks:
+        for t in scene.tanks:
+            layers = (t.layers or scene.default_layers()) * scene.dx
+            inside = all(b.lo[a] >= t.lo[a] - eps and b.hi[a] <= t.hi[a] + eps
+                         for a in range(scene.dim))
+            clear = any(b.hi[a] <= t.lo[a] - layers + eps or b.lo[a] >= t.hi[a] + layers - eps
+                        for a in range(scene.dim))
+            if not (inside or clear):
+                raise SceneError(
+                    f"fluid block {b.lo}..{b.hi} overlaps the walls of tank {t.lo}..{t.hi}; "
+                    "keep fluid blocks inside the tank's inner faces"
+                )
+
+
+@dataclass
+class BuiltScene:
+    """Particles of a scene (host, float64, shapes (dim, n)) and derived constants."""
+
+    scene: Scene
+    fluid_pos: np.ndarray
+    fluid_rho: np.ndarray
+    fluid_mass: np.ndarray
+    wall_pos: np.ndarray
+    wall_vol: np.ndarray
+    c0: float
+    lo: np.ndarray
+    hi: np.ndarray
+
+    @property
+    def n_fluid(self) -> int:
+        """Number of fluid particles."""
+        return self.fluid_pos.shape[1]
+
+    @property
+    def n_wall(self) -> int:
+        """Number of wall particles."""
+        return self.wall_pos.shape[1]

@@ -1,0 +1,302 @@
+"""The Simulation: a scene on a backend, advanced by a solver, watched by observers."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .backends import get_backend
+from .neighbours.grid import Grid
+from .neighbours.search import NeighbourSearch, static_cell_ranges, validate_strategy
+from .physics import params as P
+from .physics.eos import tait_stiffness
+from .physics.kernels import kernel_shape
+from .scene.scene import Scene
+from .solvers import solver_class
+from .state import ParticleSet
+
+DTYPES = {"float32": np.float32, "float64": np.float64}
+DENSITY = ("summation", "shepard")
+
+
+class SimulationError(RuntimeError):
+    """The run cannot continue (NaN, particles leaving the domain); the message says where."""
+
+
+@dataclass
+class _Observer:
+    fn: Callable
+    every_steps: int | None
+    every_time: float | None
+    next_time: float = 0.0
+
+
+def _dtype(dtype, backend: str) -> type:
+    if dtype is None:
+        return np.float32 if backend == "cuda" else np.float64
+    if isinstance(dtype, str):
+        if dtype not in DTYPES:
+            raise ValueError(f"dtype must be 'float32' or 'float64', got {dtype!r}")
+        return DTYPES[dtype]
+    dt = np.dtype(dtype).type
+    if dt not in (np.float32, np.float64):
+        raise ValueError(f"dtype must be float32 or float64, got {dtype!r}")
+    return dt
+
+
+class Simulation:
+    """Run ``scene`` with ``solver`` on ``backend``.
+
+    solver: "wcsph" (more registered in ``sphnumba.solvers.SOLVERS``); backend: "cpu" |
+    "cuda"; neighbours: "zsort" | "linked_list" | "brute"; dtype: float32 | float64
+    (default float64 on the CPU, float32 on CUDA); dt: fixed time step [s] or None for
+    the adaptive one (``cfl`` on (c0 + |v|max), ``force_cfl`` on sqrt(h/|a|max), viscous
+    limit 0.125 h^2/nu, at most ``max_dt``); density: "summation" | "shepard";
+    skin [m] / rebuild_every / reorder_every: see ``sphnumba.neighbours.search``.
+    """
+
+    def __init__(self, scene: Scene, solver: str = "wcsph", backend: str = "cpu",
+                 neighbours: str = "zsort", dtype=None, dt: float | None = None,
+                 cfl: float = 0.25, force_cfl: float = 0.25, max_dt: float = 1e-2,
+                 density: str = "summation", skin: float = 0.0, rebuild_every: int = 1,
+                 reorder_every: int = 10, clamp_negative_pressure: bool = True,
+                 solver_options: dict | None = None):
+        if not isinstance(scene, Scene):
+            raise TypeError(f"scene must be a sphnumba.Scene, got {type(scene).__name__}")
+        cls = solver_class(solver)
+        validate_strategy(neighbours, skin, rebuild_every, reorder_every)
+        if density not in DENSITY:
+            raise ValueError(f"density must be one of {DENSITY}, got {density!r}")
+        for name, v in (("cfl", cfl), ("force_cfl", force_cfl), ("max_dt", max_dt)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+        if cfl > 1.0:
+            raise ValueError(f"cfl must be <= 1 for stability, got {cfl}")
+        if dt is not None and not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a positive time step in seconds or None, got {dt!r}")
+        self.dtype = _dtype(dtype, backend)
+        self.be = get_backend(backend)
+        self.backend = backend
+        self.scene = scene
+        self.solver_name = solver
+        self.neighbour_strategy = neighbours
+        self.fixed_dt = dt
+        self.cfl, self.force_cfl, self.max_dt = float(cfl), float(force_cfl), float(max_dt)
+        self.shepard = density == "shepard"
+        self.density_method = density
+        self.clamp_negative_pressure = clamp_negative_pressure
+        self.options = dict(skin=skin, rebuild_every=rebuild_every, reorder_every=reorder_every)
+
+        built = scene.build()
+        self.built = built
+        self.dim = scene.dim
+        self.c0 = built.c0
+        self.n_fluid = built.n_fluid
+        self.n_wall = built.n_wall
+        self.lo, self.hi = built.lo, built.hi
+        self.grid = Grid(self.dim, tuple(self.lo), tuple(self.hi), scene.support + skin)
+        self._setup_state(built)
+        self.neigh = NeighbourSearch(self.be, self.grid, neighbours, self.fluid, self.dtype,
+                                     skin, rebuild_every, reorder_every)
+        self._setup_walls(built)
+        self.solver = cls(self, **(solver_options or {}))
+        self.t = 0.0
+        self.step_count = 0
+        self.diagnostics: dict = {}
+        self._observers: list[_Observer] = []
+        g = float(np.linalg.norm(scene.gravity))
+        self.dt = self.fixed_dt or self.solver.time_step(0.0, g)
+        self.neigh.update(force=True)
+        self.solver.prime()
+        self._wall_time = 0.0
+
+    # -- set-up ---------------------------------------------------------------------
+    def _setup_state(self, built) -> None:
+        be, dt, dim, n = self.be, self.dtype, self.dim, built.n_fluid
+        f = self.fluid = ParticleSet("fluid", be, n, dim)
+        f.register("pos", built.fluid_pos, vector=True, dtype=dt, unit="m")
+        f.register("vel", vector=True, dtype=dt, unit="m/s")
+        f.register("acc", vector=True, dtype=dt, unit="m/s^2")
+        f.register("rho", built.fluid_rho, dtype=dt, unit="kg/m^d")
+        f.register("p", dtype=dt, unit="Pa")
+        f.register("m", built.fluid_mass, dtype=dt, unit="kg")
+        f.register("id", np.arange(n, dtype=np.int32), dtype=np.int32)
+        if self.shepard:
+            f.register("rho_sum", dtype=dt, permuted=False, unit="kg/m^d")
+        sc = self.scene
+        ks = kernel_shape(sc.kernel, dim, dt)
+        prm = np.zeros(P.COUNT)
+        prm[P.H] = sc.h
+        prm[P.INV_H] = 1.0 / sc.h
+        prm[P.W_NORM] = ks.w_norm(sc.h)
+        prm[P.G_NORM] = ks.g_norm(sc.h)
+        prm[P.SUPPORT2] = sc.support**2
+        prm[P.RHO0] = sc.fluid.rho0
+        prm[P.INV_RHO0] = 1.0 / sc.fluid.rho0
+        prm[P.TAIT_B] = tait_stiffness(sc.fluid.rho0, self.c0)
+        prm[P.C0] = self.c0
+        prm[P.ALPHA] = sc.fluid.alpha
+        prm[P.WALL_ALPHA] = sc.fluid.wall_alpha_value
+        prm[P.NU] = sc.fluid.nu
+        prm[P.EPS2] = 0.01 * sc.h**2
+        prm[P.GX : P.GX + dim] = sc.gravity
+        self.prm_host = prm
+        self.prm = be.asarray(prm.astype(dt))
+        self.lo_dev = be.asarray(self.lo.astype(dt))
+        self.hi_dev = be.asarray(self.hi.astype(dt))
+        self.stats = be.asarray(np.zeros(3, dtype=dt))
+
+    def _setup_walls(self, built) -> None:
+        be, dt, dim = self.be, self.dtype, self.dim
+        sc_rho0 = self.scene.fluid.rho0
+        w = self.walls = ParticleSet("boundary", be, built.n_wall or 1, dim)
+        if built.n_wall:
+            order, start, count = static_cell_ranges(self.grid, built.wall_pos)
+            w.register("pos", built.wall_pos[:, order], vector=True, dtype=dt, unit="m")
+            w.register("vol", built.wall_vol[order], dtype=dt, unit="m^d")
+            w.register("mass", sc_rho0 * built.wall_vol[order], dtype=dt, unit="kg")
+            w.register("id", order.astype(np.int32), dtype=np.int32)
+            w.register("pr2", dtype=dt, unit="Pa m^6/kg^2")
+            self.wall_start = be.asarray(start)
+            self.wall_count = be.asarray(count)
+        else:
+            w.register("pos", np.zeros((dim, 1)), vector=True, dtype=dt)
+            w.register("vol", np.zeros(1), dtype=dt)
+            w.register("mass", np.zeros(1), dtype=dt)
+            w.register("pr2", np.zeros(1), dtype=dt)
+            self.wall_start = be.asarray(np.zeros(1, np.int32))
+            self.wall_count = be.asarray(np.zeros(1, np.int32))
+        self.wall_args = (w["pos"], w["mass"], self.wall_start, self.wall_count)
+
+    # -- observers -------------------------------------------------------------------
+    def add_observer(self, fn: Callable, every_steps: int | None = None,
+                     every_time: float | None = None) -> None:
+        """Call ``fn(sim)`` every ``every_steps`` steps or every ``every_time`` simulated
+        seconds (and once at the start of ``run``)."""
+        if (every_steps is None) == (every_time is None):
+            raise ValueError("give exactly one of every_steps or every_time")
+        if every_steps is not None and (not isinstance(every_steps, int) or every_steps < 1):
+            raise ValueError(f"every_steps must be an integer >= 1, got {every_steps!r}")
+        if every_time is not None and not (math.isfinite(every_time) and every_time > 0):
+            raise ValueError(f"every_time must be a positive time in seconds, got {every_time!r}")
+        self._observers.append(_Observer(fn, every_steps, every_time, self.t))
+
+    def _notify(self, force: bool = False) -> None:
+        for ob in self._observers:
+            if ob.every_steps is not None:
+                due = self.step_count % ob.every_steps == 0
+            else:
+                due = self.t >= ob.next_time - 1e-12 * max(1.0, self.t)
+                if due:
+                    ob.next_time += ob.every_time * max(
+                        1, math.floor((self.t - ob.next_time) / ob.every_time) + 1)
+            if due or force:
+                ob.fn(self)
+
+    # -- stepping --------------------------------------------------------------------
+    def step(self) -> dict:
+        """Advance one time step; returns the step's diagnostics."""
+        t0 = time.perf_counter()
+        dt = self.dt
+        self.neigh.update()
+        diag = self.solver.accelerations(dt)
+        f = self.fluid
+        self.be.integrate(f.n, f["pos"], f["vel"], f["acc"], self.dtype(dt), self.lo_dev,
+                          self.hi_dev, self.stats)
+        vmax2, amax2, bad = (float(x) for x in self.be.to_host(self.stats))
+        if bad > 0 or not (math.isfinite(vmax2) and math.isfinite(amax2)):
+            self._fail(int(bad))
+        vmax, amax = math.sqrt(vmax2), math.sqrt(amax2)
+        self.neigh.moved(vmax * dt)
+        self.t += dt
+        self.step_count += 1
+        self.dt = self.fixed_dt or self.solver.time_step(vmax, amax)
+        diag = dict(diag, dt=dt, vmax=vmax, amax=amax)
+        self.diagnostics = diag
+        self._wall_time += time.perf_counter() - t0
+        return diag
+
+    def _fail(self, bad: int) -> None:
+        pos = self.fluid.host("pos")
+        vel = self.fluid.host("vel")
+        ids = self.fluid.host("id")
+        lo, hi = self.lo[:, None], self.hi[:, None]
+        wrong = ~np.all((pos >= lo) & (pos < hi), axis=0) | ~np.all(np.isfinite(vel), axis=0)
+        k = np.flatnonzero(wrong)[:5]
+        where = "; ".join(f"id {ids[i]} at {tuple(np.round(pos[:, i], 6))}" for i in k)
+        raise SimulationError(
+            f"step {self.step_count + 1} (t = {self.t:.6g} s): {int(wrong.sum())} fluid "
+            f"particles left the domain {tuple(self.lo)}..{tuple(self.hi)} or became NaN "
+            f"({where}). Reduce the time step (cfl) or enlarge Scene.domain."
+        )
+
+    def run(self, t_end: float, progress: bool | Callable = False) -> Simulation:
+        """Advance until simulated time ``t_end`` [s]; observers fire as registered.
+
+        progress: True prints a progress bar to stderr; a callable gets ``(sim, t_end)``
+        after every step.
+        """
+        if not (isinstance(t_end, (int, float)) and math.isfinite(t_end)):
+            raise ValueError(f"t_end must be a finite time in seconds, got {t_end!r}")
+        if t_end < self.t:
+            raise ValueError(f"t_end = {t_end} s lies before the current time {self.t} s")
+        if progress is True:
+            from .progress import ProgressBar
+
+            progress = ProgressBar()
+        if self.step_count == 0:
+            self._notify()
+        while self.t < t_end - 1e-12 * max(1.0, t_end):
+            if self.fixed_dt is None:
+                self.dt = min(self.dt, max(t_end - self.t, 1e-12))
+            self.step()
+            self._notify()
+            if progress:
+                progress(self, t_end)
+        if progress and hasattr(progress, "close"):
+            progress.close()
+        return self
+
+    # -- results ---------------------------------------------------------------------
+    def fields(self, sort_by_id: bool = True) -> dict[str, np.ndarray]:
+        """Host copies of the fluid fields (pos, vel, rho, p, m, id, ...), in id order."""
+        out = self.fluid.host_all()
+        out.pop("rho_sum", None)
+        if sort_by_id:
+            o = np.argsort(out["id"], kind="stable")
+            out = {k: (v[:, o] if v.ndim == 2 else v[o]) for k, v in out.items()}
+        return out
+
+    def wall_fields(self) -> dict[str, np.ndarray]:
+        """Host copies of the wall particles' position [m], volume [m^d] and mass [kg]."""
+        if self.n_wall == 0:
+            z = np.zeros(0)
+            return {"pos": np.zeros((self.dim, 0)), "vol": z, "mass": z}
+        return {k: self.walls.host(k) for k in ("pos", "vol", "mass")}
+
+    @property
+    def wall_time(self) -> float:
+        """Wall-clock seconds spent in ``step``."""
+        return self._wall_time
+
+    def describe(self) -> dict:
+        """Parameters of this run (for files and reports)."""
+        return {
+            "solver": self.solver_name,
+            "backend": self.backend,
+            "neighbours": self.neighbour_strategy,
+            "dtype": np.dtype(self.dtype).name,
+            "density": self.density_method,
+            "dt": self.fixed_dt,
+            "cfl": self.cfl,
+            "force_cfl": self.force_cfl,
+            "c0": self.c0,
+            "h": self.scene.h,
+            "n_fluid": self.n_fluid,
+            "n_wall": self.n_wall,
+            **self.options,
+        }

@@ -1,0 +1,40 @@
+"""Weakly compressible SPH (Becker & Teschner 2007): density by summation (optionally
+Shepard-normalised, thesis eq. 2.19), Tait pressure, symmetric pressure force
+(thesis eq. 2.20), explicit in time (thesis algorithm 4.2)."""
+
+from __future__ import annotations
+
+from .base import Solver
+
+
+class WCSPH(Solver):
+    """WCSPH pressure: the Tait equation of state, no iteration."""
+
+    name = "wcsph"
+    acoustic_cfl = True
+
+    def __init__(self, sim, **options):
+        super().__init__(sim, **options)
+        self.density = self.compile_density(normalise=False)
+        self.normalise = self.compile_density(normalise=True) if sim.shepard else None
+        self.forces = self.compile_forces(pressure=True, walls="adami")
+        self.wall_pressure = self.compile_wall_pressure()
+
+    def accelerations(self, dt: float) -> dict:
+        """Density, pressure and forces for the current positions."""
+        s = self.sim
+        f = s.fluid
+        ca, cb = s.neigh.cell_args
+        grid = (s.neigh.gf, s.neigh.gi, s.neigh.rank, ca, cb)
+        if self.normalise is None:
+            self.density(f.n, s.prm, f["pos"], f["m"], f["rho"], f["rho"], f["p"], *grid,
+                         *s.wall_args)
+        else:
+            self.density(f.n, s.prm, f["pos"], f["m"], f["rho"], f["rho_sum"], f["p"], *grid,
+                         *s.wall_args)
+            self.normalise(f.n, s.prm, f["pos"], f["m"], f["rho_sum"], f["rho"], f["p"], *grid,
+                           *s.wall_args)
+        self.update_wall_pressure(self.wall_pressure)
+        self.forces(f.n, s.prm, f["pos"], f["vel"], f["rho"], f["p"], f["m"], f["acc"], *grid,
+                    *s.wall_args, s.walls["pr2"])
+        return {}

@@ -1,0 +1,101 @@
+"""Particle state: structure-of-arrays per particle set, with a field registry.
+
+Vector fields are shaped (dim, n) so that each component is contiguous
+(coalesced on the GPU); scalar fields are shaped (n,). Every registered field
+that is ``permuted`` follows a reordering, solver arrays included, and the
+``id`` field keeps each particle's identity across sorts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class FieldInfo:
+    """Metadata of a registered field."""
+
+    vector: bool
+    dtype: np.dtype
+    permuted: bool
+    unit: str
+
+
+class ParticleSet:
+    """One set of particles (``fluid`` or ``boundary``) living on one backend."""
+
+    def __init__(self, name: str, backend, n: int, dim: int):
+        self.name = name
+        self.backend = backend
+        self.n = n
+        self.dim = dim
+        self._arrays: dict[str, object] = {}
+        self._info: dict[str, FieldInfo] = {}
+        self._spare: dict[tuple, object] = {}
+
+    def register(self, name: str, values=None, *, vector: bool = False, dtype=None,
+                 permuted: bool = True, unit: str = "") -> object:
+        """Register a field from host ``values`` (or zeros of ``dtype``); returns the array."""
+        if name in self._arrays:
+            raise KeyError(f"field {name!r} is already registered on {self.name}")
+        shape = (self.dim, self.n) if vector else (self.n,)
+        if values is None:
+            values = np.zeros(shape, dtype=dtype)
+        values = np.asarray(values, dtype=dtype)
+        if values.shape != shape:
+            raise ValueError(f"field {name!r} must have shape {shape}, got {values.shape}")
+        arr = self.backend.asarray(values)
+        self._arrays[name] = arr
+        self._info[name] = FieldInfo(vector, values.dtype, permuted, unit)
+        return arr
+
+    def __getitem__(self, name: str):
+        return self._arrays[name]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self._arrays
+
+    @property
+    def fields(self) -> list[str]:
+        """Registered field names."""
+        return list(self._arrays)
+
+    def info(self, name: str) -> FieldInfo:
+        """Metadata of field ``name``."""
+        return self._info[name]
+
+    def permute(self, order) -> None:
+        """Reorder every permuted field: new[k] = old[order[k]] (``order`` on the backend)."""
+        be = self.backend
+        for name, info in self._info.items():
+            if not info.permuted:
+                continue
+            src = self._arrays[name]
+            key = (info.vector, info.dtype.str)
+            dst = self._spare.get(key)
+            if dst is None:
+                shape = (self.dim, self.n) if info.vector else (self.n,)
+                dst = be.empty(shape, info.dtype)
+            if info.vector:
+                be.permute_vector(self.n, order, src, dst)
+            else:
+                be.permute_scalar(self.n, order, src, dst)
+            self._arrays[name] = dst
+            self._spare[key] = src
+
+    def host(self, name: str) -> np.ndarray:
+        """Host copy of a field."""
+        return self.backend.to_host(self._arrays[name])
+
+    def host_all(self) -> dict[str, np.ndarray]:
+        """Host copies of every field."""
+        return {k: self.host(k) for k in self._arrays}
+
+    def nbytes(self) -> int:
+        """Bytes held by this set's arrays, spare buffers included."""
+        total = 0
+        for arr in list(self._arrays.values()) + list(self._spare.values()):
+            total += int(np.prod(arr.shape)) * np.dtype(arr.dtype).itemsize
+        return total
