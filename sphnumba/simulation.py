@@ -59,6 +59,9 @@ class Simulation:
     skin [m] / rebuild_every / reorder_every: see ``sphnumba.neighbours.search``.
     """
 
+    #: optional ``mark(phase)`` callable; the benchmark uses it to time phases
+    phase_timer: Callable[[str], None] | None = None
+
     def __init__(self, scene: Scene, solver: str = "wcsph", backend: str = "cpu",
                  neighbours: str = "zsort", dtype=None, dt: float | None = None,
                  cfl: float = 0.25, force_cfl: float = 0.25, max_dt: float = 1e-2,
@@ -113,6 +116,10 @@ class Simulation:
         self.neigh.update(force=True)
         self.solver.prime()
         self._wall_time = 0.0
+
+    def _mark(self, phase: str) -> None:
+        if self.phase_timer is not None:
+            self.phase_timer(phase)
 
     # -- set-up ---------------------------------------------------------------------
     def _setup_state(self, built) -> None:
@@ -202,12 +209,15 @@ class Simulation:
         """Advance one time step; returns the step's diagnostics."""
         t0 = time.perf_counter()
         dt = self.dt
+        self.neigh.phase_timer = self.phase_timer
         self.neigh.update()
+        self._mark("neighbours")
         diag = self.solver.accelerations(dt)
         f = self.fluid
         self.be.integrate(f.n, f["pos"], f["vel"], f["acc"], self.dtype(dt), self.lo_dev,
                           self.hi_dev, self.stats)
         vmax2, amax2, bad = (float(x) for x in self.be.to_host(self.stats))
+        self._mark("integrate")
         if bad > 0 or not (math.isfinite(vmax2) and math.isfinite(amax2)):
             self._fail(int(bad))
         vmax, amax = math.sqrt(vmax2), math.sqrt(amax2)

@@ -6,7 +6,7 @@ Arrays are numpy arrays; positions and vectors are shaped (dim, n).
 
 from __future__ import annotations
 
-from functools import cache, lru_cache
+from functools import cache
 
 import numpy as np
 from numba import njit, prange

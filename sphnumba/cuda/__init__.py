@@ -9,7 +9,6 @@ on the simulator's arrays).
 
 from __future__ import annotations
 
-import math
 from functools import cache, lru_cache
 
 import numpy as np

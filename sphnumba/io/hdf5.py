@@ -38,7 +38,10 @@ def check_writable(path: str | os.PathLike, overwrite: bool) -> Path:
 
 
 class HDF5Writer:
-    """Observer that appends a frame per call: ``sim.add_observer(HDF5Writer(p), every_time=0.02)``."""
+    """Observer appending a frame per call.
+
+    Use as ``sim.add_observer(HDF5Writer(path), every_time=0.02)``.
+    """
 
     def __init__(self, path: str | os.PathLike, overwrite: bool = False,
                  fields: tuple[str, ...] = FRAME_FIELDS):

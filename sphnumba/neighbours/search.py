@@ -70,6 +70,11 @@ class NeighbourSearch:
         self.displacement = np.inf  # bound on motion since the last rebuild [m]
         self.since_rebuild = 0
         self.rebuilds = 0
+        self.phase_timer = None
+
+    def _mark(self, phase: str) -> None:
+        if self.phase_timer is not None:
+            self.phase_timer(phase)
 
     @property
     def cell_args(self) -> tuple:
@@ -101,6 +106,7 @@ class NeighbourSearch:
         be.fill(self.counts, 0)
         be.bin_particles(f.n, f["pos"], self.gf, self.gi, self.rank, self.cell, self.local,
                          self.counts)
+        self._mark("keys")
 
     def sort(self) -> None:
         """Counting sort of the fluid into Morton order of cells; every field permuted.
@@ -109,7 +115,9 @@ class NeighbourSearch:
         self._bin()
         be.exclusive_scan(self.counts, self.start)
         be.scatter_order(f.n, self.cell, self.local, self.start, self.order)
+        self._mark("sort")
         f.permute(self.order)
+        self._mark("reorder")
 
     def rebuild(self) -> None:
         """Rebuild now (sort, or relink; reorder into Z-order when due)."""
@@ -123,6 +131,7 @@ class NeighbourSearch:
                 self._bin()
             be.fill(self.head, -1)
             be.build_linked_list(f.n, self.cell, self.head, self.nxt)
+            self._mark("link")
         elif self.rebuilds % self.reorder_every == 0:
             self.sort()
         self.displacement = 0.0

@@ -62,7 +62,9 @@ def _cubic_spline(dtype):
 
 
 def _wendland_c2(dtype):
-    """Wendland (1995) C2 kernel, support 2h: f = (1 - q/2)^4 (2q + 1) (Adv. Comput. Math. 4:389)."""
+    """Wendland (1995) C2 kernel, support 2h: f = (1 - q/2)^4 (2q + 1).
+
+    Wendland, Adv. Comput. Math. 4:389 (1995)."""
     zero, one, two, half, c5 = typed(dtype, 0, 1, 2, 0.5, 5)
 
     @physics

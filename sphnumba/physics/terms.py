@@ -18,7 +18,8 @@ def make_terms(dtype: type):
 
     @physics
     def pressure_pair(pi_rho2, pj_rho2, m_j):
-        """-m_j (p_i/rho_i^2 + p_j/rho_j^2): symmetric pressure term (Monaghan 1992; thesis 2.20)."""
+        """-m_j (p_i/rho_i^2 + p_j/rho_j^2): the symmetric pressure term
+        (Monaghan 1992; thesis eq. 2.20)."""
         return -m_j * (pi_rho2 + pj_rho2)
 
     @physics

@@ -34,7 +34,10 @@ class WCSPH(Solver):
                          *s.wall_args)
             self.normalise(f.n, s.prm, f["pos"], f["m"], f["rho_sum"], f["rho"], f["p"], *grid,
                            *s.wall_args)
+        s._mark("density")
         self.update_wall_pressure(self.wall_pressure)
+        s._mark("wall_pressure")
         self.forces(f.n, s.prm, f["pos"], f["vel"], f["rho"], f["p"], f["m"], f["acc"], *grid,
                     *s.wall_args, s.walls["pr2"])
+        s._mark("forces")
         return {}

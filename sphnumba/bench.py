@@ -1,0 +1,192 @@
+"""Speed tables: ms per phase, particle-updates per second, memory per particle.
+
+``sphnumba bench --case dam-break-3d --sizes 1e5 1e6 --backend cuda`` prints a
+Markdown table and can write CSV/JSON (``--csv``, ``--json``). Medians over the
+timed steps; the per-phase run synchronises the device after every phase, the
+whole-step run does not (its time is the one quoted as ms per step).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import platform
+import time
+
+import numpy as np
+
+PHASES = ("keys", "sort", "reorder", "link", "neighbours", "density", "wall_pressure", "forces",
+          "integrate")
+
+
+def dx_for(case: str, n_target: float) -> float:
+    """Spacing that gives about ``n_target`` fluid particles in ``case``."""
+    from .scene.cases import A_DAM, H_TANK
+
+    if case.startswith("dam-break-3d"):
+        return A_DAM / (n_target / 2.0) ** (1 / 3)
+    if case == "dam-break-2d":
+        return A_DAM / (n_target / 2.0) ** 0.5
+    if case == "hydrostatic-tank-3d":
+        return H_TANK / n_target ** (1 / 3)
+    if case == "hydrostatic-tank-2d":
+        return H_TANK / n_target**0.5
+    if case == "splishsplash-dam-break-3d":
+        return 1.0 / n_target ** (1 / 3)
+    raise ValueError(f"no size rule for case {case!r}")
+
+
+class PhaseTimer:
+    """``mark(phase)``: synchronise the backend and charge the time since the last mark."""
+
+    def __init__(self, backend):
+        self.be = backend
+        self.times: dict[str, list[float]] = {}
+        self._last = None
+
+    def start(self) -> None:
+        self.be.synchronize()
+        self._last = time.perf_counter()
+        self._step: dict[str, float] = {}
+
+    def __call__(self, phase: str) -> None:
+        self.be.synchronize()
+        now = time.perf_counter()
+        self._step[phase] = self._step.get(phase, 0.0) + now - self._last
+        self._last = now
+
+    def stop(self) -> None:
+        for k, v in self._step.items():
+            self.times.setdefault(k, []).append(v)
+
+    def medians_ms(self) -> dict[str, float]:
+        return {k: 1e3 * float(np.median(v)) for k, v in self.times.items()}
+
+
+def _device_memory(be) -> int | None:
+    if be.NAME != "cuda":
+        return None
+    try:
+        free, total = be.cuda.current_context().get_memory_info()
+        return total - free
+    except Exception:
+        return None
+
+
+def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str = "zsort",
+              dtype=None, steps: int = 20, solver: str = "wcsph", **sim_kw) -> dict:
+    """Time one configuration; returns a row of the speed table."""
+    from .backends import get_backend
+    from .scene.cases import make_case
+    from .simulation import Simulation
+
+    be = get_backend(backend)
+    scene = make_case(case, dx=dx_for(case, n_target))
+    mem0 = _device_memory(be)
+    t0 = time.perf_counter()
+    sim = Simulation(scene, solver=solver, backend=backend, neighbours=neighbours, dtype=dtype,
+                     **sim_kw)
+    be.synchronize()
+    setup = time.perf_counter() - t0
+    mem1 = _device_memory(be)
+    t0 = time.perf_counter()
+    sim.step()
+    be.synchronize()
+    first = time.perf_counter() - t0
+    # whole steps, no extra synchronisation beyond the step's own statistics read
+    walls = []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        sim.step()
+        walls.append(time.perf_counter() - t0)
+    be.synchronize()
+    timer = PhaseTimer(be)
+    sim.phase_timer = timer
+    for _ in range(max(3, steps // 2)):
+        timer.start()
+        sim.step()
+        timer.stop()
+    sim.phase_timer = None
+    ms = 1e3 * float(np.median(walls))
+    phases = timer.medians_ms()
+    sort_ms = sum(phases.get(k, 0.0) for k in ("keys", "sort"))
+    n = sim.n_fluid
+    row = {
+        "case": case, "solver": solver, "backend": backend, "neighbours": neighbours,
+        "dtype": np.dtype(sim.dtype).name, "n_fluid": n, "n_wall": sim.n_wall,
+        "ms_per_step": ms, "updates_per_s": n / (ms * 1e-3), "steps_per_s": 1e3 / ms,
+        "sort_share": sort_ms / max(sum(phases.values()), 1e-12),
+        "first_step_s": first, "setup_s": setup,
+        "bytes_per_particle": (None if mem0 is None or mem1 is None
+                               else (mem1 - mem0) / (n + sim.n_wall)),
+    }
+    row.update({f"ms_{k}": phases.get(k, 0.0) for k in PHASES})
+    return row
+
+
+def machine() -> dict:
+    """Where the numbers come from."""
+    import numba
+
+    info = {"python": platform.python_version(), "numba": numba.__version__,
+            "numpy": np.__version__, "cpu": platform.processor() or platform.machine(),
+            "threads": numba.config.NUMBA_NUM_THREADS}
+    try:
+        from .backends import get_backend
+
+        be = get_backend("cuda")
+        dev = be.cuda.get_current_device()
+        info["gpu"] = dev.name.decode() if isinstance(dev.name, bytes) else str(dev.name)
+        import numba_cuda
+
+        info["numba_cuda"] = getattr(numba_cuda, "__version__", "?")
+    except Exception:
+        pass
+    return info
+
+
+def table(rows: list[dict]) -> str:
+    """Markdown table of benchmark rows."""
+    cols = ["case", "backend", "neighbours", "dtype", "n_fluid", "ms_per_step", "updates_per_s",
+            "ms_keys", "ms_sort", "ms_reorder", "ms_link", "ms_density", "ms_wall_pressure",
+            "ms_forces", "ms_integrate", "sort_share", "first_step_s", "bytes_per_particle"]
+    head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
+
+    def fmt(v):
+        if isinstance(v, float):
+            return f"{v:.3g}"
+        return "-" if v is None else str(v)
+
+    return head + "\n".join("| " + " | ".join(fmt(r.get(c)) for c in cols) + " |" for r in rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``sphnumba bench`` entry point."""
+    p = argparse.ArgumentParser(prog="sphnumba bench", description=__doc__)
+    p.add_argument("--case", default="dam-break-3d")
+    p.add_argument("--sizes", type=float, nargs="+", default=[3.2e4])
+    p.add_argument("--backend", nargs="+", default=["cpu"])
+    p.add_argument("--neighbours", nargs="+", default=["zsort"])
+    p.add_argument("--dtype", default=None)
+    p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--csv", default=None)
+    p.add_argument("--json", default=None)
+    a = p.parse_args(argv)
+    rows = []
+    for n in a.sizes:
+        for be in a.backend:
+            for nb in a.neighbours:
+                rows.append(bench_one(a.case, n, be, nb, a.dtype, a.steps))
+                print(table(rows[-1:]).splitlines()[-1], flush=True)
+    print(json.dumps(machine()))
+    print(table(rows))
+    if a.csv:
+        with open(a.csv, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump({"machine": machine(), "rows": rows}, fh, indent=1)
+    return 0
