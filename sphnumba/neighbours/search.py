@@ -127,8 +127,7 @@ class NeighbourSearch:
         elif self.kind == "linked":
             if self.rebuilds % self.reorder_every == 0:
                 self.sort()
-            else:
-                self._bin()
+            self._bin()  # cells of the particles in their current order
             be.fill(self.head, -1)
             be.build_linked_list(f.n, self.cell, self.head, self.nxt)
             self._mark("link")
