@@ -9,6 +9,10 @@ SIMULATOR = os.environ.get("NUMBA_ENABLE_CUDASIM") == "1"
 def pytest_collection_modifyitems(config, items):
     """`-m cuda` tests need a CUDA backend: the simulator or a real GPU."""
     if SIMULATOR:
+        skip = pytest.mark.skip(reason="full-size GPU test: needs a real GPU, not the simulator")
+        for item in items:
+            if "gpu" in item.keywords:
+                item.add_marker(skip)
         return
     try:
         from sphnumba.backends import get_backend
@@ -22,8 +26,6 @@ def pytest_collection_modifyitems(config, items):
         for item in items:
             if "cuda" in item.keywords or "gpu" in item.keywords:
                 item.add_marker(skip)
-    else:
-        pass
 
 
 @pytest.fixture

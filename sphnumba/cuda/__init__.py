@@ -86,9 +86,9 @@ class _Launcher:
         k(n, *args)
 
 
-@cache
-def compile_body(body, name: str | None = None):
-    """Wrap a per-particle body in a one-thread-per-particle kernel; ``launch(n, *args)``."""
+def kernel_function(body, name: str | None = None):
+    """The plain Python kernel function wrapping ``body`` (what ``compile_body`` jits;
+    the compile-only tests hand it to ``cuda.compile_ptx``)."""
     args = body_arguments(body)
     kname = name or f"{body.py_func.__name__}_kernel"
     passed = [f"_u({a})" for a in args] if SIMULATOR else args
@@ -96,7 +96,14 @@ def compile_body(body, name: str | None = None):
                           f"body(i, {', '.join(passed)})")
     scope = {"cuda": cuda, "body": body, "_u": _unwrap}
     exec(compile(src, f"<sphnumba.cuda:{kname}>", "exec"), scope)
-    return _Launcher(cuda.jit(scope[kname]), kname)
+    return scope[kname]
+
+
+@cache
+def compile_body(body, name: str | None = None):
+    """Wrap a per-particle body in a one-thread-per-particle kernel; ``launch(n, *args)``."""
+    fn = kernel_function(body, name)
+    return _Launcher(cuda.jit(fn), fn.__name__)
 
 
 @cuda.jit
@@ -284,3 +291,27 @@ def integrate(n, pos, vel, acc, dt, lo, hi, stats):
     _fill[1, TPB](stats, 0)
     _integrate_kernel(np.dtype(pos.dtype).type)[_blocks(n), TPB](n, pos, vel, acc, dt, lo, hi,
                                                                  stats)
+
+
+def raw_kernels(dtype) -> dict:
+    """The hand-written kernels of this module with a representative signature each
+    (for the compile-only tests): name -> (python function, argument types)."""
+    from numba import types as t
+
+    f = from_dtype(np.dtype(dtype))
+    i32 = t.int32[::1]
+    vec = t.Array(f, 2, "C")
+    sca = t.Array(f, 1, "C")
+    return {
+        "fill_int": (_fill.py_func, (i32, t.int32)),
+        "fill_float": (_fill.py_func, (sca, f)),
+        "bin": (_bin.py_func, (t.int64, vec, sca, i32, i32, i32, i32, i32)),
+        "scan_block": (_scan_block.py_func, (i32, i32, i32, t.int64)),
+        "add_block_offsets": (_add_block_offsets.py_func, (i32, i32, t.int64)),
+        "scatter": (_scatter.py_func, (t.int64, i32, i32, i32, i32)),
+        "link": (_link.py_func, (t.int64, i32, i32, i32)),
+        "permute_vector": (_permute_vector.py_func, (t.int64, i32, vec, vec)),
+        "permute_scalar": (_permute_scalar.py_func, (t.int64, i32, sca, sca)),
+        "integrate": (_integrate_kernel(np.dtype(dtype).type).py_func,
+                      (t.int64, vec, vec, vec, f, sca, sca, sca)),
+    }

@@ -1,0 +1,105 @@
+"""The CUDA backend against the CPU backend and brute force.
+
+Runs under ``NUMBA_ENABLE_CUDASIM=1`` (a few hundred particles) and on a real GPU
+(full size). Select with ``-m cuda``.
+"""
+
+import os
+
+import numpy as np
+import pytest
+
+import sphnumba as s
+from sphnumba.neighbours.check import neighbour_stats
+
+pytestmark = pytest.mark.cuda
+SIM = os.environ.get("NUMBA_ENABLE_CUDASIM") == "1"
+BIG = not SIM
+
+
+def _cuda():
+    from sphnumba.backends import get_backend
+
+    return get_backend("cuda")
+
+
+def test_exclusive_scan_multi_level(rng):
+    be = _cuda()
+    n = 3000 if SIM else 3_000_000  # 3 blocks / 3000 blocks: two levels of block sums
+    counts = rng.integers(0, 20, n).astype(np.int32)
+    start = be.empty(n, np.int32)
+    be.exclusive_scan(be.asarray(counts), start)
+    ref = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    np.testing.assert_array_equal(be.to_host(start), ref)
+
+
+@pytest.mark.parametrize("strategy", ["zsort", "linked_list"])
+def test_neighbour_sets_equal_cpu_brute_force(strategy, rng):
+    n = 300 if SIM else 200_000
+    pos = rng.uniform(0, 1, size=(3, n))
+    support = 0.15 if SIM else 0.02
+    ref = neighbour_stats(pos, support, "brute" if SIM else "zsort", "cpu", np.float64)
+    got = neighbour_stats(pos, support, strategy, "cuda", np.float64)
+    for a, b in zip(got, ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.gpu
+def test_neighbour_sets_equal_brute_force_at_one_million(rng):
+    n = 1_000_000
+    pos = rng.uniform(0, 1, size=(3, n))
+    support = 0.012  # about 7 neighbours each
+    ref = neighbour_stats(pos, support, "brute", "cuda", np.float64)
+    got = neighbour_stats(pos, support, "zsort", "cuda", np.float64)
+    for a, b in zip(got, ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+    lin = neighbour_stats(pos, support, "linked_list", "cuda", np.float64)
+    for a, b in zip(lin, ref, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("case,dx", [("hydrostatic-tank-2d", 0.1 if SIM else 0.01),
+                                     ("dam-break-3d", 0.25 if SIM else 0.025)])
+def test_one_step_equals_cpu_within_float32_rounding(case, dx):
+    sc = s.make_case(case, dx=dx)
+    a = s.Simulation(sc, backend="cpu", dtype="float32")
+    b = s.Simulation(sc, backend="cuda", dtype="float32")
+    a.step()
+    b.step()
+    fa, fb = a.fields(), b.fields()
+    for k in ("pos", "vel"):
+        scale = np.abs(fa[k]).max()
+        assert np.abs(fa[k] - fb[k]).max() <= 1e-5 * scale, k
+    assert np.abs(fa["rho"] - fb["rho"]).max() <= 1e-5 * 1000
+
+
+def test_sort_permutes_every_field_on_the_device(rng):
+    from sphnumba.neighbours.grid import Grid
+    from sphnumba.neighbours.search import NeighbourSearch
+    from sphnumba.state import ParticleSet
+
+    be = _cuda()
+    n = 500 if SIM else 500_000
+    ps = ParticleSet("fluid", be, n, 3)
+    pos = rng.uniform(0, 1, (3, n))
+    ps.register("pos", pos, vector=True, dtype=np.float32)
+    ps.register("tag", np.arange(n) * 2.0, dtype=np.float64)
+    ps.register("id", np.arange(n, dtype=np.int32), dtype=np.int32)
+    grid = Grid(3, (0.0,) * 3, (1.0,) * 3, 0.1)
+    ns = NeighbourSearch(be, grid, "zsort", ps, np.float32)
+    ns.sort()
+    ids = ps.host("id")
+    assert np.array_equal(np.sort(ids), np.arange(n))
+    np.testing.assert_array_equal(ps.host("tag"), ids * 2.0)
+    np.testing.assert_array_equal(ps.host("pos"), pos.astype(np.float32)[:, ids])
+    ranks = grid.rank[grid.cell_of(ps.host("pos").astype(np.float64))]
+    assert np.all(np.diff(ranks) >= 0)
+
+
+@pytest.mark.gpu
+def test_hydrostatic_tank_bottom_pressure_cpu_equals_gpu():
+    from validation.hydrostatic import run_hydrostatic
+
+    cpu = run_hydrostatic(2, dx=0.025, backend="cpu", dtype="float32")
+    gpu = run_hydrostatic(2, dx=0.025, backend="cuda", dtype="float32")
+    assert abs(gpu["p_bottom"] / cpu["p_bottom"] - 1) < 0.005

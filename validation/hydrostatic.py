@@ -1,0 +1,79 @@
+"""Hydrostatic tank: water at rest must carry p(y) = rho0 g (H - y).
+
+Reference (analytic): with uniform lattice masses m_i, the bottom pressure that
+holds the column is its weight over the width, p_b = g sum(m) / W (2D, per unit
+depth; W^2 in 3D), and p(y) = p_b - rho0 g y below the surface. Measured after
+settling, as the time average over the last ``window`` seconds (frames every
+0.05 s): the bottom pressure is a linear fit of the fluid pressure against height,
+away from the floor and the free surface (2h from the floor, 3h below the top),
+extrapolated to the floor; the profile error is the L2 norm over all fluid
+particles relative to the L2 norm of the reference.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+import sphnumba as s
+
+
+def measure(sim) -> dict:
+    """Pressure profile numbers of the current state."""
+    f = sim.fields()
+    sc = sim.scene
+    up = sc.dim - 1
+    y = f["pos"][up]
+    p = f["p"]
+    g = float(np.linalg.norm(sc.gravity))
+    width = 1.0  # the case's tank is 1 m wide (1 x 1 m in 3D)
+    p_ref_b = g * f["m"].sum() / width ** (sc.dim - 1)
+    top = np.max(y)
+    sel = (y > 2 * sc.h) & (y < top - 3 * sc.h)
+    slope, p_b = np.polyfit(y[sel], p[sel], 1)
+    p_ref = np.maximum(p_ref_b - sc.fluid.rho0 * g * y, 0.0)
+    ke = 0.5 * float(np.sum(f["m"] * np.sum(f["vel"] ** 2, axis=0)))
+    return dict(p_bottom=float(p_b), p_bottom_ref=float(p_ref_b),
+                l2=float(np.linalg.norm(p - p_ref) / np.linalg.norm(p_ref)),
+                slope=float(slope), ke=ke, vmax=float(np.sqrt(np.sum(f["vel"] ** 2, 0)).max()))
+
+
+def run_hydrostatic(dim: int = 2, dx: float | None = None, t_end: float = 2.0,
+                    window: float = 0.5, **sim_kw) -> dict:
+    """Run the hydrostatic tank and return the time-averaged measurements."""
+    scene = s.make_case(f"hydrostatic-tank-{dim}d", dx=dx)
+    sim = s.Simulation(scene, **sim_kw)
+    samples, ke = [], []
+    sim.add_observer(lambda x: ke.append(measure(x)["ke"]), every_time=0.05)
+    sim.add_observer(lambda x: samples.append(measure(x)) if x.t >= t_end - window - 1e-9
+                     else None, every_time=0.05)
+    sim.run(t_end)
+    avg = {k: float(np.mean([m[k] for m in samples])) for k in samples[0]}
+    g = float(np.linalg.norm(scene.gravity))
+    potential = g * sim.fluid.host("m").sum() * 0.5  # m g H/2 with H = 1 m
+    avg.update(
+        p_bottom_err=avg["p_bottom"] / avg["p_bottom_ref"] - 1.0,
+        p_bottom_spread=float(np.ptp([m["p_bottom"] for m in samples]) / avg["p_bottom_ref"]),
+        ke_end=ke[-1], ke_max=max(ke), ke_end_over_potential=ke[-1] / potential,
+        n_fluid=sim.n_fluid, dx=scene.dx, steps=sim.step_count, wall_time=sim.wall_time,
+        left_domain=0,
+    )
+    return avg
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--dim", type=int, default=2)
+    ap.add_argument("--dx", type=float, default=None)
+    ap.add_argument("--t-end", type=float, default=2.0)
+    ap.add_argument("--backend", default="cpu")
+    ap.add_argument("--dtype", default=None)
+    a = ap.parse_args()
+    r = run_hydrostatic(a.dim, a.dx, a.t_end, backend=a.backend, dtype=a.dtype)
+    print(json.dumps(r, indent=1))
+
+
+if __name__ == "__main__":
+    main()
