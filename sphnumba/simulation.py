@@ -14,7 +14,7 @@ from .neighbours.grid import Grid
 from .neighbours.search import NeighbourSearch, static_cell_ranges, validate_strategy
 from .physics import params as P
 from .physics.eos import tait_stiffness
-from .physics.kernels import kernel_shape
+from .physics.kernels import kernel_shape, lattice_moments
 from .scene.scene import Scene
 from .solvers import solver_class
 from .state import ParticleSet
@@ -56,7 +56,9 @@ class Simulation:
     (default float64 on the CPU, float32 on CUDA); dt: fixed time step [s] or None for
     the adaptive one (``cfl`` on (c0 + |v|max), ``force_cfl`` on sqrt(h/|a|max), viscous
     limit 0.125 h^2/nu, at most ``max_dt``); density: "summation" | "shepard";
-    skin [m] / rebuild_every / reorder_every: see ``sphnumba.neighbours.search``.
+    skin [m] / rebuild_every / reorder_every: see ``sphnumba.neighbours.search``;
+    lattice_normalise: scale W and grad W so that their discrete moments are exact on the
+    initial particle lattice (removes a resolution-independent ~1 % pressure bias).
     """
 
     #: optional ``mark(phase)`` callable; the benchmark uses it to time phases
@@ -67,7 +69,7 @@ class Simulation:
                  cfl: float = 0.25, force_cfl: float = 0.25, max_dt: float = 1e-2,
                  density: str = "summation", skin: float = 0.0, rebuild_every: int = 1,
                  reorder_every: int = 10, clamp_negative_pressure: bool = True,
-                 solver_options: dict | None = None):
+                 lattice_normalise: bool = True, solver_options: dict | None = None):
         if not isinstance(scene, Scene):
             raise TypeError(f"scene must be a sphnumba.Scene, got {type(scene).__name__}")
         cls = solver_class(solver)
@@ -92,6 +94,7 @@ class Simulation:
         self.shepard = density == "shepard"
         self.density_method = density
         self.clamp_negative_pressure = clamp_negative_pressure
+        self.lattice_normalise = lattice_normalise
         self.options = dict(skin=skin, rebuild_every=rebuild_every, reorder_every=reorder_every)
 
         built = scene.build()
@@ -139,8 +142,11 @@ class Simulation:
         prm = np.zeros(P.COUNT)
         prm[P.H] = sc.h
         prm[P.INV_H] = 1.0 / sc.h
-        prm[P.W_NORM] = ks.w_norm(sc.h)
-        prm[P.G_NORM] = ks.g_norm(sc.h)
+        # Normalise W and grad W on the initial lattice (a constant factor per kernel and
+        # h/dx; keeps the pair terms symmetric): see docs/theory/wcsph.md
+        w_sum, g_moment = lattice_moments(ks, sc.h_factor) if self.lattice_normalise else (1, 1)
+        prm[P.W_NORM] = ks.w_norm(sc.h) / w_sum
+        prm[P.G_NORM] = ks.g_norm(sc.h) / g_moment
         prm[P.SUPPORT2] = sc.support**2
         prm[P.RHO0] = sc.fluid.rho0
         prm[P.INV_RHO0] = 1.0 / sc.fluid.rho0
@@ -167,6 +173,7 @@ class Simulation:
             w.register("vol", built.wall_vol[order], dtype=dt, unit="m^d")
             w.register("mass", sc_rho0 * built.wall_vol[order], dtype=dt, unit="kg")
             w.register("id", order.astype(np.int32), dtype=np.int32)
+            w.register("p", dtype=dt, unit="Pa")
             w.register("pr2", dtype=dt, unit="Pa m^6/kg^2")
             self.wall_start = be.asarray(start)
             self.wall_count = be.asarray(count)
@@ -174,6 +181,7 @@ class Simulation:
             w.register("pos", np.zeros((dim, 1)), vector=True, dtype=dt)
             w.register("vol", np.zeros(1), dtype=dt)
             w.register("mass", np.zeros(1), dtype=dt)
+            w.register("p", np.zeros(1), dtype=dt)
             w.register("pr2", np.zeros(1), dtype=dt)
             self.wall_start = be.asarray(np.zeros(1, np.int32))
             self.wall_count = be.asarray(np.zeros(1, np.int32))
@@ -282,11 +290,12 @@ class Simulation:
         return out
 
     def wall_fields(self) -> dict[str, np.ndarray]:
-        """Host copies of the wall particles' position [m], volume [m^d] and mass [kg]."""
+        """Host copies of the wall particles' position [m], volume [m^d], mass [kg] and
+        pressure [Pa] (extrapolated from the fluid, Adami et al. 2012)."""
         if self.n_wall == 0:
             z = np.zeros(0)
-            return {"pos": np.zeros((self.dim, 0)), "vol": z, "mass": z}
-        return {k: self.walls.host(k) for k in ("pos", "vol", "mass")}
+            return {"pos": np.zeros((self.dim, 0)), "vol": z, "mass": z, "p": z}
+        return {k: self.walls.host(k) for k in ("pos", "vol", "mass", "p")}
 
     @property
     def wall_time(self) -> float:
@@ -301,6 +310,7 @@ class Simulation:
             "neighbours": self.neighbour_strategy,
             "dtype": np.dtype(self.dtype).name,
             "density": self.density_method,
+            "lattice_normalise": self.lattice_normalise,
             "dt": self.fixed_dt,
             "cfl": self.cfl,
             "force_cfl": self.force_cfl,

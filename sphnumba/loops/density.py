@@ -131,7 +131,7 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
     the wall's share of the symmetric pressure term, and the wall mass
     ``bmass[w] = rho_w V_w`` that the next density summation uses, so that fluid next to
     a wall sees the density the wall stands for. Signature
-    ``(i, prm, bpos, bvol, bmass, bpr2, pos, rho, p, gf, gi, rank, ca, cb)``.
+    ``(i, prm, bpos, bvol, bmass, bp, bpr2, pos, rho, p, gf, gi, rank, ca, cb)``; ``bp`` gets p_w.
     """
     f = kernel_shape(kernel, dim, dtype).f
     t = make_traversal(traversal, dim, dtype)
@@ -139,7 +139,8 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
     zero, one, inv_gamma = typed(dtype, 0, 1, 1.0 / 7.0)
 
     @physics
-    def wall_pressure(i, prm, bpos, bvol, bmass, bpr2, pos, rho, p, gf, gi, rank, ca, cb):
+    def wall_pressure(i, prm, bpos, bvol, bmass, bp, bpr2, pos, rho, p, gf, gi, rank, ca,
+                      cb):
         xi, yi, zi = load(bpos, i)
         cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
         inv_h = prm[P.INV_H]
@@ -169,6 +170,7 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
         if clamp_negative and pw < zero:
             pw = zero
         rw = prm[P.RHO0] * math.pow(pw / prm[P.TAIT_B] + one, inv_gamma)
+        bp[i] = pw
         bpr2[i] = pw / (rw * rw)
         bmass[i] = rw * bvol[i]
 

@@ -103,3 +103,22 @@ def kernel_shape(name: str, dim: int, dtype: type) -> KernelShape:
         raise ValueError(f"kernel {name!r} is not defined in {dim}D; use dim 2 or 3")
     f, g = {"cubic_spline": _cubic_spline, "wendland_c2": _wendland_c2}[name](dtype)
     return KernelShape(name, dim, f, g, _SIGMA[(name, dim)], 2.0)
+
+
+def lattice_moments(shape: KernelShape, h_over_dx: float) -> tuple[float, float]:
+    """Discrete moments of the kernel on the particle lattice of spacing dx (host-side).
+
+    Returns (sum_j W_ij dx^d, -1/d sum_j (x_j - x_i) . grad W_ij dx^d) for a particle of
+    a full cubic lattice. Both are 1 for the continuous kernel; on a lattice they differ
+    by O(1 %) at h ~ 1.3 dx (cubic spline: 1.0000, 1.0105), which biases the SPH pressure
+    gradient by the same fraction at every resolution.
+    """
+    import numpy as np
+
+    reach = int(math.ceil(shape.support * h_over_dx)) + 1
+    r = np.arange(-reach, reach + 1, dtype=float)
+    pts = np.stack([g.ravel() for g in np.meshgrid(*([r] * shape.dim), indexing="ij")])
+    q = np.sqrt(np.sum(pts**2, axis=0)) / h_over_dx
+    w = np.array([shape.f(v) for v in q]) * shape.w_norm(h_over_dx)
+    g = np.array([shape.g(v) for v in q]) * shape.g_norm(h_over_dx)
+    return float(w.sum()), float(np.sum(pts**2 * g) / -shape.dim)

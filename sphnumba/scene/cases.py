@@ -27,7 +27,7 @@ def hydrostatic_tank(dim: int, dx: float | None = None, **kw) -> Scene:
     dx = dx or (H_TANK / 40 if dim == 2 else H_TANK / 20)
     width = (1.0,) * (dim - 1)
     zero = (0.0,) * (dim - 1)
-    kw.setdefault("fluid", Fluid(alpha=0.1))
+    kw.setdefault("fluid", Fluid(alpha=0.25))
     s = Scene(dim=dim, dx=dx, name=f"hydrostatic-tank-{dim}d", **kw)
     s.add_tank(lo=zero + (0.0,), hi=width + (1.2 * H_TANK,), open=("top",))
     s.add_block(lo=zero + (0.0,), hi=width + (H_TANK,), hydrostatic=True)

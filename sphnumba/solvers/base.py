@@ -63,8 +63,8 @@ class Solver:
         f = s.fluid
         ca, cb = s.neigh.cell_args
         w = s.walls
-        kernel(w.n, s.prm, w["pos"], w["vol"], w["mass"], w["pr2"], f["pos"], f["rho"], f["p"],
-               s.neigh.gf, s.neigh.gi, s.neigh.rank, ca, cb)
+        kernel(w.n, s.prm, w["pos"], w["vol"], w["mass"], w["p"], w["pr2"], f["pos"], f["rho"],
+               f["p"], s.neigh.gf, s.neigh.gi, s.neigh.rank, ca, cb)
 
     # -- the step -------------------------------------------------------------------
     def prime(self) -> None:
