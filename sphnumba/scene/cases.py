@@ -38,7 +38,7 @@ def dam_break(dim: int, dx: float | None = None, **kw) -> Scene:
     """Martin & Moyce (1952) n^2 = 2 dam break (see module docstring)."""
     a = A_DAM
     dx = dx or (a / 50 if dim == 2 else a / 20)
-    kw.setdefault("fluid", Fluid(alpha=0.02, wall_alpha=0.0))
+    kw.setdefault("fluid", Fluid(alpha=0.02))
     s = Scene(dim=dim, dx=dx, name=f"dam-break-{dim}d", **kw)
     across = () if dim == 2 else (a,)
     zero = (0.0,) * (dim - 1)
