@@ -13,6 +13,7 @@ float32 GPU kernel to float64.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import numpy as np
@@ -32,6 +33,9 @@ def typed(dtype: type, *values: float) -> tuple:
     return tuple(dt(v) for v in values)
 
 
-def cpu_kernel_options(fastmath: bool = False) -> dict:
-    """Options for CPU loop skeletons: parallel, optionally fastmath (opt-in, measured)."""
+def cpu_kernel_options(fastmath: bool | None = None) -> dict:
+    """Options for CPU loop skeletons: parallel, optionally fastmath (opt-in through
+    ``SPHNUMBA_FASTMATH=1``, measured in docs/performance.md)."""
+    if fastmath is None:
+        fastmath = os.environ.get("SPHNUMBA_FASTMATH", "0") == "1"
     return {"parallel": True, "fastmath": fastmath, "nogil": True}

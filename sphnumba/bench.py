@@ -75,14 +75,16 @@ def _device_memory(be) -> int | None:
 
 
 def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str = "zsort",
-              dtype=None, steps: int = 20, solver: str = "wcsph", **sim_kw) -> dict:
+              dtype=None, steps: int = 20, solver: str = "wcsph", h_factor: float | None = None,
+              shuffle: bool = False, **sim_kw) -> dict:
     """Time one configuration; returns a row of the speed table."""
     from .backends import get_backend
     from .scene.cases import make_case
     from .simulation import Simulation
 
     be = get_backend(backend)
-    scene = make_case(case, dx=dx_for(case, n_target))
+    scene = make_case(case, dx=dx_for(case, n_target),
+                      **({} if h_factor is None else {"h_factor": h_factor}))
     mem0 = _device_memory(be)
     t0 = time.perf_counter()
     sim = Simulation(scene, solver=solver, backend=backend, neighbours=neighbours, dtype=dtype,
@@ -90,6 +92,11 @@ def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str 
     be.synchronize()
     setup = time.perf_counter() - t0
     mem1 = _device_memory(be)
+    if shuffle:  # a well-mixed particle order, as after a long run without reordering
+        order = np.random.default_rng(0).permutation(sim.n_fluid).astype(np.int32)
+        sim.fluid.permute(be.asarray(order))
+        sim.neigh.rebuilds = 0  # the next rebuild reorders (unless reorder_every = 0)
+        sim.neigh.update(force=True)
     t0 = time.perf_counter()
     sim.step()
     be.synchronize()
@@ -113,7 +120,8 @@ def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str 
     sort_ms = sum(phases.get(k, 0.0) for k in ("keys", "sort"))
     n = sim.n_fluid
     row = {
-        "case": case, "solver": solver, "backend": backend, "neighbours": neighbours,
+        "case": case, "solver": solver, "h_over_dx": scene.h_factor,
+        "reorder_every": sim.neigh.reorder_every, "shuffled": shuffle, "backend": backend, "neighbours": neighbours,
         "dtype": np.dtype(sim.dtype).name, "n_fluid": n, "n_wall": sim.n_wall,
         "ms_per_step": ms, "updates_per_s": n / (ms * 1e-3), "steps_per_s": 1e3 / ms,
         "sort_share": sort_ms / max(sum(phases.values()), 1e-12),
@@ -148,7 +156,8 @@ def machine() -> dict:
 
 def table(rows: list[dict]) -> str:
     """Markdown table of benchmark rows."""
-    cols = ["case", "backend", "neighbours", "dtype", "n_fluid", "ms_per_step", "updates_per_s",
+    cols = ["case", "backend", "neighbours", "dtype", "h_over_dx", "reorder_every", "shuffled",
+            "n_fluid", "n_wall", "ms_per_step", "updates_per_s",
             "ms_keys", "ms_sort", "ms_reorder", "ms_link", "ms_density", "ms_wall_pressure",
             "ms_forces", "ms_integrate", "sort_share", "first_step_s", "bytes_per_particle"]
     head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
@@ -170,6 +179,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--neighbours", nargs="+", default=["zsort"])
     p.add_argument("--dtype", default=None)
     p.add_argument("--steps", type=int, default=20)
+    p.add_argument("--h-factor", type=float, default=None, help="h/dx (default: the case's)")
+    p.add_argument("--reorder-every", type=int, default=10, help="0: never reorder")
+    p.add_argument("--shuffle", action="store_true", help="start from a random order")
     p.add_argument("--csv", default=None)
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
@@ -177,7 +189,8 @@ def main(argv: list[str] | None = None) -> int:
     for n in a.sizes:
         for be in a.backend:
             for nb in a.neighbours:
-                rows.append(bench_one(a.case, n, be, nb, a.dtype, a.steps))
+                rows.append(bench_one(a.case, n, be, nb, a.dtype, a.steps, h_factor=a.h_factor,
+                                      shuffle=a.shuffle, reorder_every=a.reorder_every))
                 print(table(rows[-1:]).splitlines()[-1], flush=True)
     print(json.dumps(machine()))
     print(table(rows))

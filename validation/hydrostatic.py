@@ -5,7 +5,8 @@ holds the column is its weight over the width, p_b = g sum(m) / W (2D, per unit
 depth; W^2 in 3D), and p(y) = p_b - rho0 g y below the surface. Measured after
 settling, as the time average over the last ``window`` seconds (frames every
 0.05 s): ``p_floor`` is the pressure the floor carries (the Adami pressure of the first
-wall row, carried up dx/2 to the floor); ``p_bottom`` is a linear fit of the fluid pressure against height,
+wall row, carried up dx/2 to the floor); ``p_bottom`` is a linear fit of the fluid
+pressure against height,
 away from the floor and the free surface (2h from the floor, 3h below the top),
 extrapolated to the floor; the profile error is the L2 norm over all fluid
 particles relative to the L2 norm of the reference, both of each frame (``l2``,

@@ -53,7 +53,8 @@ class HDF5Writer:
     def _open(self, sim) -> h5py.File:
         from .. import __version__
 
-        f = h5py.File(self.path, "w")
+        # no file lock, so a running simulation's frames can be read (every one is flushed)
+        f = h5py.File(self.path, "w", locking=False)
         f.attrs["format"] = FORMAT
         f.attrs["version"] = __version__
         f.attrs["dim"] = sim.dim
@@ -104,7 +105,7 @@ class Results:
         self.path = Path(path)
         if not self.path.exists():
             raise FileNotFoundError(f"no such results file: {self.path}")
-        with h5py.File(self.path, "r") as f:
+        with h5py.File(self.path, "r", locking=False) as f:
             if f.attrs.get("format") != FORMAT:
                 raise ValueError(f"{self.path} is not a sphnumba file (format "
                                  f"{f.attrs.get('format')!r}, expected {FORMAT!r})")
@@ -129,7 +130,7 @@ class Results:
     def frame(self, k: int, sort_by_id: bool = True) -> dict[str, np.ndarray]:
         """Fields of frame ``k`` (negative counts from the end), in id order by default."""
         name = self._names[k]
-        with h5py.File(self.path, "r") as f:
+        with h5py.File(self.path, "r", locking=False) as f:
             g = f["frames"][name]
             out = {key: g[key][()] for key in g}
             out.update({key: g.attrs[key] for key in g.attrs})

@@ -3,7 +3,8 @@
 ``zsort``: counting sort of the particles by the Morton rank of their cell, every
 field permuted, then each cell is the range ``start[r] .. start[r] + count[r]``.
 ``linked_list``: per-cell linked lists (head/next) over the dense grid, with the
-particle data reordered into Z-order every ``reorder_every`` rebuilds.
+particle data reordered into Z-order every ``reorder_every`` rebuilds (0: never, the
+baseline that shows what the reordering buys).
 ``brute``: every particle against every particle (the reference).
 
 With a skin, cells are ``support + skin`` wide and the structure is rebuilt only
@@ -35,8 +36,9 @@ def validate_strategy(strategy: str, skin: float, rebuild_every: int, reorder_ev
             "rebuild_every > 1 needs skin > 0, otherwise neighbours that move into range "
             "between rebuilds are missed; pass e.g. skin=0.2*dx"
         )
-    if not isinstance(reorder_every, int) or reorder_every < 1:
-        raise ValueError(f"reorder_every must be an integer >= 1, got {reorder_every!r}")
+    if not isinstance(reorder_every, int) or reorder_every < 0:
+        raise ValueError(f"reorder_every must be an integer >= 0 (0: never reorder), "
+                         f"got {reorder_every!r}")
 
 
 class NeighbourSearch:
@@ -119,19 +121,22 @@ class NeighbourSearch:
         f.permute(self.order)
         self._mark("reorder")
 
+    def _reorder_due(self) -> bool:
+        return self.reorder_every > 0 and self.rebuilds % self.reorder_every == 0
+
     def rebuild(self) -> None:
         """Rebuild now (sort, or relink; reorder into Z-order when due)."""
         be, f = self.be, self.fluid
         if self.kind == "ranges":
             self.sort()
         elif self.kind == "linked":
-            if self.rebuilds % self.reorder_every == 0:
+            if self._reorder_due():
                 self.sort()
             self._bin()  # cells of the particles in their current order
             be.fill(self.head, -1)
             be.build_linked_list(f.n, self.cell, self.head, self.nxt)
             self._mark("link")
-        elif self.rebuilds % self.reorder_every == 0:
+        elif self._reorder_due():
             self.sort()
         self.displacement = 0.0
         self.since_rebuild = 0
