@@ -121,7 +121,8 @@ def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str 
     n = sim.n_fluid
     row = {
         "case": case, "solver": solver, "h_over_dx": scene.h_factor,
-        "reorder_every": sim.neigh.reorder_every, "shuffled": shuffle, "backend": backend, "neighbours": neighbours,
+        "reorder_every": sim.neigh.reorder_every, "shuffled": shuffle, "backend": backend,
+        "neighbours": neighbours,
         "dtype": np.dtype(sim.dtype).name, "n_fluid": n, "n_wall": sim.n_wall,
         "ms_per_step": ms, "updates_per_s": n / (ms * 1e-3), "steps_per_s": 1e3 / ms,
         "sort_share": sort_ms / max(sum(phases.values()), 1e-12),

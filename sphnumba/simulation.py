@@ -130,9 +130,11 @@ class Simulation:
         f = self.fluid = ParticleSet("fluid", be, n, dim)
         f.register("pos", built.fluid_pos, vector=True, dtype=dt, unit="m")
         f.register("vel", vector=True, dtype=dt, unit="m/s")
-        f.register("acc", vector=True, dtype=dt, unit="m/s^2")
-        f.register("rho", built.fluid_rho, dtype=dt, unit="kg/m^d")
-        f.register("p", dtype=dt, unit="Pa")
+        # acc, rho and p are recomputed every step after the sort and before any use,
+        # so a sort need not move them
+        f.register("acc", vector=True, dtype=dt, permuted=False, unit="m/s^2")
+        f.register("rho", built.fluid_rho, dtype=dt, permuted=False, unit="kg/m^d")
+        f.register("p", dtype=dt, permuted=False, unit="Pa")
         f.register("m", built.fluid_mass, dtype=dt, unit="kg")
         f.register("id", np.arange(n, dtype=np.int32), dtype=np.int32)
         if self.shepard:

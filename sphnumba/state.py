@@ -67,23 +67,30 @@ class ParticleSet:
         return self._info[name]
 
     def permute(self, order) -> None:
-        """Reorder every permuted field: new[k] = old[order[k]] (``order`` on the backend)."""
+        """Reorder every permuted field: new[k] = old[order[k]] (``order`` on the backend).
+
+        All fields move in one backend call (one kernel launch on CUDA); each lands in a
+        spare buffer of its shape and dtype, which then becomes the field.
+        """
         be = self.backend
-        for name, info in self._info.items():
-            if not info.permuted:
-                continue
-            src = self._arrays[name]
-            key = (info.vector, info.dtype.str)
+        names = [k for k, info in self._info.items() if info.permuted]
+        srcs, dsts, vector = [], [], []
+        for name in names:
+            info = self._info[name]
+            key = (name, info.vector, info.dtype.str)
             dst = self._spare.get(key)
             if dst is None:
                 shape = (self.dim, self.n) if info.vector else (self.n,)
                 dst = be.empty(shape, info.dtype)
-            if info.vector:
-                be.permute_vector(self.n, order, src, dst)
-            else:
-                be.permute_scalar(self.n, order, src, dst)
+            srcs.append(self._arrays[name])
+            dsts.append(dst)
+            vector.append(info.vector)
+        if names:
+            be.permute_fields(self.n, order, srcs, dsts, vector)
+        for name, src, dst in zip(names, srcs, dsts, strict=True):
+            info = self._info[name]
             self._arrays[name] = dst
-            self._spare[key] = src
+            self._spare[(name, info.vector, info.dtype.str)] = src
 
     def host(self, name: str) -> np.ndarray:
         """Host copy of a field."""

@@ -27,7 +27,7 @@ def _ptx(fn, sig):
 def test_backends_expose_the_same_functions():
     names = ["available", "asarray", "empty", "to_host", "synchronize", "compile_body", "fill",
              "bin_particles", "exclusive_scan", "scatter_order", "build_linked_list",
-             "permute_vector", "permute_scalar", "integrate"]
+             "permute_vector", "permute_scalar", "permute_fields", "integrate"]
     for name in names:
         a, b = getattr(cpu, name), getattr(cuda_backend, name)
         pa = inspect.signature(getattr(a, "py_func", a)).parameters

@@ -81,7 +81,8 @@ def test_cli_run_end_to_end(tmp_path):
     res = subprocess.run(cmd, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     assert "steps/s" in res.stderr and "done:" in res.stderr
-    code = f"import sphnumba as s; r = s.load({str(out)!r}); print(r.times[-1], r.frame(-1)['p'].max())"
+    code = (f"import sphnumba as s; r = s.load({str(out)!r}); "
+            "print(r.times[-1], r.frame(-1)['p'].max())")
     res2 = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True)
     t, pmax = map(float, res2.stdout.split())

@@ -142,3 +142,10 @@ def integrate(n, pos, vel, acc, dt, lo, hi, stats):
     stats[0] = vmax
     stats[1] = amax
     stats[2] = bad
+
+
+def permute_fields(n, order, srcs, dsts, vector):
+    """dst[..., k] = src[..., order[k]] for every (src, dst) pair (``vector``: which pairs
+    are (dim, n) fields)."""
+    for src, dst, vec in zip(srcs, dsts, vector, strict=True):
+        (permute_vector if vec else permute_scalar)(n, order, src, dst)

@@ -315,3 +315,27 @@ def raw_kernels(dtype) -> dict:
         "integrate": (_integrate_kernel(np.dtype(dtype).type).py_func,
                       (t.int64, vec, vec, vec, f, sca, sca, sca)),
     }
+
+
+@cache
+def _permute_many_kernel(kinds: tuple[bool, ...]):
+    """One kernel that gathers every field of a set (True: a (dim, n) vector field)."""
+    args, body = [], []
+    for k, vector in enumerate(kinds):
+        args += [f"s{k}", f"d{k}"]
+        if vector:
+            body.append(f"        for a in range(s{k}.shape[0]):")
+            body.append(f"            d{k}[a, j] = s{k}[a, o]")
+        else:
+            body.append(f"        d{k}[j] = s{k}[o]")
+    src = (f"def permute_many(n, order, {', '.join(args)}):\n"
+           "    j = cuda.grid(1)\n    if j < n:\n        o = order[j]\n" + "\n".join(body) + "\n")
+    scope = {"cuda": cuda}
+    exec(compile(src, "<sphnumba.cuda:permute_many>", "exec"), scope)
+    return cuda.jit(scope["permute_many"])
+
+
+def permute_fields(n, order, srcs, dsts, vector):
+    """dst[..., k] = src[..., order[k]] for every (src, dst) pair, in one launch."""
+    flat = [a for pair in zip(srcs, dsts, strict=True) for a in pair]
+    _permute_many_kernel(tuple(vector))[_blocks(n), TPB](n, order, *flat)

@@ -9,7 +9,7 @@ Geometry (SI units, last axis up):
   5a before the far wall. Default dx = a/50.
 - ``dam-break-3d``: the same column across a box 6a x a x 3a.
 - ``splishsplash-dam-break-3d``: SPlisHSPlasH's DamBreakModel scene (a 1 m cube of
-  water on the floor of a closed 4 x 1.5 x 3 m box), for side-by-side timings.
+  water in the corner of a closed 4 x 1.5 x 3 m box), for side-by-side timings.
 """
 
 from __future__ import annotations
@@ -54,7 +54,9 @@ def splishsplash_dam_break(dx: float | None = None, **kw) -> Scene:
     kw.setdefault("fluid", Fluid(alpha=0.02))
     s = Scene(dim=3, dx=dx, name="splishsplash-dam-break-3d", **kw)
     s.add_tank(lo=(-2.0, -0.75, 0.0), hi=(2.0, 0.75, 3.0), open=())
-    s.add_block(lo=(-0.5, -0.5, 0.0), hi=(0.5, 0.5, 1.0), hydrostatic=True)
+    # SPlisHSPlasH places the cube 5 cm from the left wall and the floor; here it rests
+    # against both, so that it sits on the wall lattice
+    s.add_block(lo=(-2.0, -0.5, 0.0), hi=(-1.0, 0.5, 1.0), hydrostatic=True)
     return s
 
 
