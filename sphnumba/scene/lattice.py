@@ -28,18 +28,23 @@ def shell_points(inner_lo, inner_hi, dx: float, layers: int, closed: np.ndarray)
     """
     inner_lo = np.asarray(inner_lo, dtype=np.float64)
     inner_hi = np.asarray(inner_hi, dtype=np.float64)
-    coords, interior = [], []
-    for a in range(inner_lo.size):
+    dim = inner_lo.size
+    inner, walls = [], []
+    for a in range(dim):
         n_in = max(int(np.floor((inner_hi[a] - inner_lo[a]) / dx + 1e-9)), 0)
-        inner = inner_lo[a] + dx * (np.arange(n_in) + 0.5)
+        inner.append(inner_lo[a] + dx * (np.arange(n_in) + 0.5))
         low = inner_lo[a] - dx * (np.arange(layers)[::-1] + 0.5) if closed[a, 0] else []
         high = inner_hi[a] + dx * (np.arange(layers) + 0.5) if closed[a, 1] else []
-        coords.append(np.concatenate([low, inner, high]))
-        interior.append(np.concatenate([np.zeros(len(low), bool), np.ones(n_in, bool),
-                                        np.zeros(len(high), bool)]))
-    grids = np.meshgrid(*coords, indexing="ij")
-    inside = np.ones(grids[0].shape, dtype=bool)
-    for m in np.meshgrid(*interior, indexing="ij"):
-        inside &= m
-    pts = np.stack([g.ravel() for g in grids])
-    return pts[:, ~inside.ravel()]
+        walls.append(np.concatenate([low, high]))
+    # each wall point belongs to the first axis along which it lies outside the box:
+    # along that axis it takes wall rows, along earlier axes interior rows only, along
+    # later axes every row; the slabs never overlap and nothing inside is generated
+    parts = []
+    for a in range(dim):
+        axes = [inner[b] if b < a else (walls[a] if b == a else
+                np.concatenate([walls[b], inner[b]])) for b in range(dim)]
+        if any(len(x) == 0 for x in axes):
+            continue
+        g = np.meshgrid(*axes, indexing="ij")
+        parts.append(np.stack([x.ravel() for x in g]))
+    return np.concatenate(parts, axis=1) if parts else np.zeros((dim, 0))
