@@ -247,10 +247,14 @@ class Simulation:
         lo, hi = self.lo[:, None], self.hi[:, None]
         wrong = ~np.all((pos >= lo) & (pos < hi), axis=0) | ~np.all(np.isfinite(vel), axis=0)
         k = np.flatnonzero(wrong)[:5]
-        where = "; ".join(f"id {ids[i]} at {tuple(np.round(pos[:, i], 6))}" for i in k)
+
+        def fmt(v) -> str:
+            return "(" + ", ".join(f"{float(x):.6g}" for x in v) + ")"
+
+        where = "; ".join(f"id {int(ids[i])} at {fmt(pos[:, i])}" for i in k)
         raise SimulationError(
             f"step {self.step_count + 1} (t = {self.t:.6g} s): {int(wrong.sum())} fluid "
-            f"particles left the domain {tuple(self.lo)}..{tuple(self.hi)} or became NaN "
+            f"particles left the domain {fmt(self.lo)}..{fmt(self.hi)} or became NaN "
             f"({where}). Reduce the time step (cfl) or enlarge Scene.domain."
         )
 

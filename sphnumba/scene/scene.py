@@ -247,7 +247,8 @@ class Scene:
         return 10.0 * u
 
     def domain_box(self) -> tuple[np.ndarray, np.ndarray]:
-        """The box particles must stay in [m]."""
+        """The box particles must stay in [m]: given, or the tanks and blocks padded by the
+        kernel support, with room for splashes above open sides (twice the tank's extent)."""
         if self.domain is not None:
             return np.array(self.domain[0]), np.array(self.domain[1])
         los, his = [], []
@@ -260,9 +261,9 @@ class Scene:
                 a = "xyz".index(s[0])
                 extent = t.hi[a] - t.lo[a]
                 if s[1] == "+":
-                    hi[a] += 0.5 * extent
+                    hi[a] += 2.0 * extent
                 else:
-                    lo[a] -= 0.5 * extent
+                    lo[a] -= 2.0 * extent
             los.append(lo)
             his.append(hi)
         for b in self.blocks:
