@@ -30,6 +30,17 @@ def peer_splishsplash(method: str, threads: int, stop_at: float) -> dict | None:
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
+def peer_pysph(threads: int, max_steps: int = 50) -> dict | None:
+    """PySPH's dam_break_3d (80 703 fluid + 62 348 wall particles), or None."""
+    cmd = [sys.executable, str(HERE / "peers" / "pysph_dambreak.py"), "--case", "dam_break_3d",
+           "--max-steps", str(max_steps), "--threads", str(threads), "--quiet"]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        print(f"PySPH not measured: {res.stderr.strip()[-300:]}", file=sys.stderr)
+        return None
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--out", default=None)
@@ -59,12 +70,16 @@ def main() -> int:
     for hf in (1.0, 1.3):
         add("splishsplash-dam-break-3d", 32768, "cpu", "zsort", "float64", steps, h_factor=hf)
     peers = [p for p in (peer_splishsplash("wcsph", t, 0.1) for t in (2, 1)) if p]
+    if not a.quick:
+        add("dam-break-3d", 8.07e4, "cpu", "zsort", "float64", steps)  # PySPH's fluid count
+        peers += [p for p in (peer_pysph(2),) if p]
     info = machine()
     print(json.dumps(info))
     print(table(rows))
     for p in peers:
-        print(f"SPlisHSPlasH {p.get('version')} {p['method']} {p['n_fluid']} particles, "
-              f"{p['threads']} threads: {p['us_per_particle_step']:.3f} us per particle-step")
+        print(f"{p['peer']} {p.get('version')} {p.get('method', p.get('case'))} "
+              f"{p['n_fluid']} fluid particles, {p['threads']} threads: "
+              f"{p['us_per_particle_step']:.3f} us per fluid particle-step")
     if a.out:
         Path(a.out).write_text(json.dumps({"machine": info, "rows": rows, "peers": peers},
                                           indent=1))
