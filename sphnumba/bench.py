@@ -129,6 +129,8 @@ def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str 
         "first_step_s": first, "setup_s": setup,
         "bytes_per_particle": (None if mem0 is None or mem1 is None
                                else (mem1 - mem0) / (n + sim.n_wall)),
+        "bytes_per_fluid_particle": (None if mem0 is None or mem1 is None
+                                     else (mem1 - mem0) / n),
     }
     row.update({f"ms_{k}": phases.get(k, 0.0) for k in PHASES})
     return row
@@ -160,7 +162,8 @@ def table(rows: list[dict]) -> str:
     cols = ["case", "backend", "neighbours", "dtype", "h_over_dx", "reorder_every", "shuffled",
             "n_fluid", "n_wall", "ms_per_step", "updates_per_s",
             "ms_keys", "ms_sort", "ms_reorder", "ms_link", "ms_density", "ms_wall_pressure",
-            "ms_forces", "ms_integrate", "sort_share", "first_step_s", "bytes_per_particle"]
+            "ms_forces", "ms_integrate", "sort_share", "first_step_s", "setup_s", "bytes_per_particle",
+            "bytes_per_fluid_particle"]
     head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
 
     def fmt(v):
