@@ -162,7 +162,8 @@ def table(rows: list[dict]) -> str:
     cols = ["case", "backend", "neighbours", "dtype", "h_over_dx", "reorder_every", "shuffled",
             "n_fluid", "n_wall", "ms_per_step", "updates_per_s",
             "ms_keys", "ms_sort", "ms_reorder", "ms_link", "ms_density", "ms_wall_pressure",
-            "ms_forces", "ms_integrate", "sort_share", "first_step_s", "setup_s", "bytes_per_particle",
+            "ms_forces", "ms_integrate", "sort_share", "first_step_s", "setup_s",
+            "bytes_per_particle",
             "bytes_per_fluid_particle"]
     head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
 
