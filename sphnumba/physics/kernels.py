@@ -110,8 +110,8 @@ def lattice_moments(shape: KernelShape, h_over_dx: float) -> tuple[float, float]
 
     Returns (sum_j W_ij dx^d, -1/d sum_j (x_j - x_i) . grad W_ij dx^d) for a particle of
     a full cubic lattice. Both are 1 for the continuous kernel; on a lattice they differ
-    by O(1 %) at h ~ 1.3 dx (cubic spline: 1.0000, 1.0105), which biases the SPH pressure
-    gradient by the same fraction at every resolution.
+    by O(1 %) at h ~ 1.2-1.3 dx (cubic spline, 2D, h = 1.3 dx: 1.0000, 1.0105), which
+    biases the SPH pressure gradient by the same fraction at every resolution.
     """
     import numpy as np
 
