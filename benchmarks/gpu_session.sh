@@ -12,7 +12,8 @@ what=${1:-all}
   nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.max.sm --format=csv
   nproc
 } 2>&1 | tee "$OUT/versions.txt"
-python -m pip install --no-deps -q -e . 2>&1 | tail -1
+# no registry there: build with the setuptools already installed
+python -m pip install --no-deps --no-build-isolation -q -e . 2>&1 | tail -1
 if [ "$what" = tests ] || [ "$what" = all ]; then
   timeout 400 python -m pytest -q -m "cuda or gpu" tests/test_cuda_backend.py -rA 2>&1 \
     | tee "$OUT/gpu_tests.txt" | tail -25

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import sphnumba as s
+from sphnumba.physics import params as P
 from sphnumba.neighbours.check import neighbour_stats
 
 pytestmark = pytest.mark.cuda
@@ -58,19 +59,36 @@ def test_neighbour_sets_equal_brute_force_at_one_million(rng):
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.parametrize("dtype", ["float32", "float64"])
 @pytest.mark.parametrize("case,dx", [("hydrostatic-tank-2d", 0.1 if SIM else 0.01),
                                      ("dam-break-3d", 0.25 if SIM else 0.025)])
-def test_one_step_equals_cpu_within_float32_rounding(case, dx):
+def test_one_step_equals_cpu(case, dx, dtype):
     sc = s.make_case(case, dx=dx)
-    a = s.Simulation(sc, backend="cpu", dtype="float32")
-    b = s.Simulation(sc, backend="cuda", dtype="float32")
+    a = s.Simulation(sc, backend="cpu", dtype=dtype)
+    b = s.Simulation(sc, backend="cuda", dtype=dtype)
+    dt = a.dt
     a.step()
     b.step()
     fa, fb = a.fields(), b.fields()
-    for k in ("pos", "vel"):
-        scale = np.abs(fa[k]).max()
-        assert np.abs(fa[k] - fb[k]).max() <= 1e-5 * scale, k
-    assert np.abs(fa["rho"] - fb["rho"]).max() <= 1e-5 * 1000
+
+    def rel(k):
+        return np.abs(fa[k] - fb[k]).max() / np.abs(fa[k]).max()
+
+    if dtype == "float64":
+        # the same function: only the summation order differs (GPU neighbour order)
+        for k in ("pos", "vel", "rho"):
+            assert rel(k) < 1e-10, k
+        return
+    assert rel("pos") <= 1e-5
+    assert rel("rho") <= 1e-5
+    # float32 rounding of the density (eps rho0) goes through the Tait slope 7 B / rho0
+    # into the pressure and, over the kernel support, into the acceleration; after one
+    # step dt the velocities may differ by up to a few times that, 10x allowed
+    eps = np.finfo(np.float32).eps
+    b_tait = a.prm_host[P.TAIT_B]
+    bound = 10 * 7 * b_tait * eps / (sc.fluid.rho0 * sc.h) * dt
+    dv = np.abs(fa["vel"] - fb["vel"]).max()
+    assert dv <= bound + 1e-5 * np.abs(fa["vel"]).max(), (dv, bound)
 
 
 def test_sort_permutes_every_field_on_the_device(rng):

@@ -125,7 +125,7 @@ class Scene:
     dim: int
     dx: float
     fluid: Fluid = field(default_factory=Fluid)
-    h_factor: float = 1.2
+    h_factor: float = 1.3
     kernel: str = "cubic_spline"
     domain: tuple | None = None
     gravity: tuple[float, ...] | None = None
