@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import sphnumba as s
-from sphnumba.physics import params as P
 from sphnumba.neighbours.check import neighbour_stats
+from sphnumba.physics import params as P
 
 pytestmark = pytest.mark.cuda
 SIM = os.environ.get("NUMBA_ENABLE_CUDASIM") == "1"
