@@ -34,7 +34,6 @@ def make_density_body(
     t = make_traversal(traversal, dim, dtype)
     tb = make_traversal("ranges", dim, dtype)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
-    offset = t.offset
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
     tait = make_tait(dtype, clamp_negative)
     (zero,) = typed(dtype, 0)
@@ -51,7 +50,11 @@ def make_density_body(
             r = cell_rank_at(k, cx, cy, cz, gi, rank)
             j, stop = span(ca, cb, r)
             while more(j, stop):
-                dx, dy, dz, r2 = offset(xi, yi, zi, pos, j)
+                xj, yj, zj = load(pos, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     w = m[j] * f(math.sqrt(r2) * inv_h)
                     num += w
@@ -63,7 +66,11 @@ def make_density_body(
                 r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
-                    dx, dy, dz, r2 = offset(xi, yi, zi, bpos, j)
+                    xj, yj, zj = load(bpos, j)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         w = bpsi[j] * f(math.sqrt(r2) * inv_h)
                         num += w
@@ -86,7 +93,6 @@ def make_boundary_volume_body(dim: int, dtype: type, kernel: str):
     f = kernel_shape(kernel, dim, dtype).f
     tb = make_traversal("ranges", dim, dtype)
     load, cell_of, b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()
-    offset = tb.offset
     (zero,) = typed(dtype, 0)
 
     @physics
@@ -100,7 +106,11 @@ def make_boundary_volume_body(dim: int, dtype: type, kernel: str):
             r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
             j, stop = b_span(bca, bcb, r)
             while b_more(j, stop):
-                dx, dy, dz, r2 = offset(xi, yi, zi, bpos, j)
+                xj, yj, zj = load(bpos, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     acc += f(math.sqrt(r2) * inv_h)
                 j = b_advance(bcb, j)
@@ -126,7 +136,6 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
     f = kernel_shape(kernel, dim, dtype).f
     t = make_traversal(traversal, dim, dtype)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
-    offset = t.offset
     zero, one, inv_gamma = typed(dtype, 0, 1, 1.0 / 7.0)
 
     @physics
@@ -145,7 +154,11 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
             r = cell_rank_at(k, cx, cy, cz, gi, rank)
             j, stop = span(ca, cb, r)
             while more(j, stop):
-                dx, dy, dz, r2 = offset(xi, yi, zi, pos, j)
+                xj, yj, zj = load(pos, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     w = f(math.sqrt(r2) * inv_h)
                     sw += w

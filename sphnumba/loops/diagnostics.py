@@ -19,7 +19,6 @@ def make_neighbour_stats_body(dim: int, dtype: type, traversal: str):
     Signature ``(i, support2, pos, ids, count, s1, s2, gf, gi, rank, ca, cb)``."""
     t = make_traversal(traversal, dim, dtype)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
-    offset = t.offset
 
     @physics
     def neighbour_stats(i, support2, pos, ids, count, s1, s2, gf, gi, rank, ca, cb):
@@ -32,8 +31,11 @@ def make_neighbour_stats_body(dim: int, dtype: type, traversal: str):
             r = cell_rank_at(k, cx, cy, cz, gi, rank)
             j, stop = span(ca, cb, r)
             while more(j, stop):
-                r2 = offset(xi, yi, zi, pos, j)[3]
-                if r2 < support2:
+                xj, yj, zj = load(pos, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                if dx * dx + dy * dy + dz * dz < support2:
                     v = ids[j] + 1
                     c += 1
                     a += v

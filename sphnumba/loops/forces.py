@@ -36,7 +36,6 @@ def make_forces_body(
     t = make_traversal(traversal, dim, dtype)
     tb = make_traversal("ranges", dim, dtype)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
-    offset = t.offset
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
     terms = make_terms(dtype)
     pressure_pair = terms["pressure_pair"]
@@ -71,7 +70,11 @@ def make_forces_body(
             r = cell_rank_at(k, cx, cy, cz, gi, rank)
             j, stop = span(ca, cb, r)
             while more(j, stop):
-                dx, dy, dz, r2 = offset(xi, yi, zi, pos, j)
+                xj, yj, zj = load(pos, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2 and j != i:
                     gw = gnorm * g(math.sqrt(r2) * inv_h)
                     coef = zero
@@ -101,7 +104,11 @@ def make_forces_body(
                 r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
-                    dx, dy, dz, r2 = offset(xi, yi, zi, bpos, j)
+                    xj, yj, zj = load(bpos, j)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         gw = gnorm * g(math.sqrt(r2) * inv_h)
                         coef = zero

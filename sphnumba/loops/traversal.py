@@ -53,7 +53,6 @@ class Traversal:
     span: object
     more: object
     advance: object
-    offset: object
 
     def unpack(self) -> tuple:
         """(load, cell_of, ncells, cell_rank_at, span, more, advance): numba closures can
@@ -76,15 +75,6 @@ def make_traversal(kind: str, dim: int, dtype: type) -> Traversal:
         if three_d:
             return pos[0, i], pos[1, i], pos[2, i]
         return pos[0, i], pos[1, i], zero
-
-    @physics
-    def offset(xi, yi, zi, pos, j):
-        """x_i - x_j and its squared length, for particle j of ``pos``."""
-        xj, yj, zj = load(pos, j)
-        dx = xi - xj
-        dy = yi - yj
-        dz = zi - zj
-        return dx, dy, dz, dx * dx + dy * dy + dz * dz
 
     @physics
     def cell_of(x, y, z, gf, gi):
@@ -151,5 +141,4 @@ def make_traversal(kind: str, dim: int, dtype: type) -> Traversal:
         def advance(cb, j):
             return j + 1
 
-    return Traversal(kind, dim, ncells, load, cell_of, cell_rank_at, span, more, advance,
-                     offset)
+    return Traversal(kind, dim, ncells, load, cell_of, cell_rank_at, span, more, advance)
