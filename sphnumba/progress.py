@@ -29,9 +29,15 @@ class ProgressBar:
         rate = (sim.step_count - self._steps0) / max(elapsed, 1e-9)
         eta = elapsed * (1 - frac) / frac if frac > 0 else float("inf")
         bar = "#" * int(self.width * frac) + "-" * (self.width - int(self.width * frac))
+        d = sim.diagnostics
+        solver = ""
+        if "iterations" in d:
+            solver = f"it {d['iterations']}  err {100 * d['error']:.3f} %  "
+            if not d.get("converged", True):
+                solver += "(not converged)  "
         self.stream.write(
             f"\r[{bar}] step {sim.step_count}  t={sim.t:.4f}/{t_end:g} s  "
-            f"{rate:.0f} steps/s  ETA {eta:.0f} s "
+            f"dt {sim.dt:.2e} s  {solver}{rate:.0f} steps/s  ETA {eta:.0f} s "
         )
         self.stream.flush()
 

@@ -18,6 +18,7 @@ from .physics.kernels import kernel_shape, lattice_moments
 from .scene.scene import Scene
 from .solvers import solver_class
 from .state import ParticleSet
+from .steplog import StepLog
 
 DTYPES = {"float32": np.float32, "float64": np.float64}
 DENSITY = ("summation", "shepard")
@@ -105,6 +106,7 @@ class Simulation:
         self.n_wall = built.n_wall
         self.lo, self.hi = built.lo, built.hi
         self.grid = Grid(self.dim, tuple(self.lo), tuple(self.hi), scene.support + skin)
+        self._solver_cls = cls
         self._setup_state(built)
         self.neigh = NeighbourSearch(self.be, self.grid, neighbours, self.fluid, self.dtype,
                                      skin, rebuild_every, reorder_every)
@@ -113,6 +115,7 @@ class Simulation:
         self.t = 0.0
         self.step_count = 0
         self.diagnostics: dict = {}
+        self.step_log = StepLog()
         self._observers: list[_Observer] = []
         g = float(np.linalg.norm(scene.gravity))
         self.dt = self.fixed_dt or self.solver.time_step(0.0, g)
@@ -130,11 +133,11 @@ class Simulation:
         f = self.fluid = ParticleSet("fluid", be, n, dim)
         f.register("pos", built.fluid_pos, vector=True, dtype=dt, unit="m")
         f.register("vel", vector=True, dtype=dt, unit="m/s")
-        # acc, rho and p are recomputed every step after the sort and before any use,
-        # so a sort need not move them
+        # acc and rho are recomputed every step after the sort and before any use, so a
+        # sort need not move them; p too, unless the solver warm-starts from it
         f.register("acc", vector=True, dtype=dt, permuted=False, unit="m/s^2")
         f.register("rho", built.fluid_rho, dtype=dt, permuted=False, unit="kg/m^d")
-        f.register("p", dtype=dt, permuted=False, unit="Pa")
+        f.register("p", dtype=dt, permuted=self._solver_cls.warm_pressure, unit="Pa")
         f.register("m", built.fluid_mass, dtype=dt, unit="kg")
         f.register("id", np.arange(n, dtype=np.int32), dtype=np.int32)
         if self.shepard:
@@ -237,6 +240,7 @@ class Simulation:
         self.dt = self.fixed_dt or self.solver.time_step(vmax, amax)
         diag = dict(diag, dt=dt, vmax=vmax, amax=amax)
         self.diagnostics = diag
+        self.step_log.append(self.step_count, self.t, diag)
         self._wall_time += time.perf_counter() - t0
         return diag
 
@@ -301,6 +305,7 @@ class Simulation:
         if self.n_wall == 0:
             z = np.zeros(0)
             return {"pos": np.zeros((self.dim, 0)), "vol": z, "mass": z, "p": z}
+        self.solver.refresh_wall_pressure()
         return {k: self.walls.host(k) for k in ("pos", "vol", "mass", "p")}
 
     @property
@@ -317,6 +322,7 @@ class Simulation:
             "dtype": np.dtype(self.dtype).name,
             "density": self.density_method,
             "lattice_normalise": self.lattice_normalise,
+            "solver_options": dict(getattr(self.solver, "options", {})),
             "dt": self.fixed_dt,
             "cfl": self.cfl,
             "force_cfl": self.force_cfl,

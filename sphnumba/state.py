@@ -92,6 +92,15 @@ class ParticleSet:
             self._arrays[name] = dst
             self._spare[(name, info.vector, info.dtype.str)] = src
 
+    def replace(self, name: str, array) -> object:
+        """Make ``array`` (same shape and dtype, on this backend) the field ``name``;
+        returns the array it replaces (solvers ping-pong iterates this way)."""
+        old = self._arrays[name]
+        if tuple(array.shape) != tuple(old.shape) or np.dtype(array.dtype) != np.dtype(old.dtype):
+            raise ValueError(f"field {name!r} must keep shape {old.shape} and dtype {old.dtype}")
+        self._arrays[name] = array
+        return old
+
     def host(self, name: str) -> np.ndarray:
         """Host copy of a field."""
         return self.backend.to_host(self._arrays[name])

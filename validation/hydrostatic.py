@@ -39,6 +39,7 @@ def measure(sim) -> dict:
     slope, p_b = np.polyfit(y[sel], p[sel], 1)
     p_ref = np.maximum(p_ref_b - sc.fluid.rho0 * g * y, 0.0)
     ke = 0.5 * float(np.sum(f["m"] * np.sum(f["vel"] ** 2, axis=0)))
+    compression = np.maximum(f["rho"] / sc.fluid.rho0 - 1.0, 0.0)
     # the floor's own reading: extrapolated pressure of the first wall row below the
     # fluid, away from the corners, carried up to the floor (y = 0)
     w = sim.wall_fields()
@@ -49,7 +50,9 @@ def measure(sim) -> dict:
     p_floor = float(np.mean(w["p"][row])) - 0.5 * sc.dx * sc.fluid.rho0 * g
     return dict(p_bottom=float(p_b), p_floor=p_floor, p_bottom_ref=float(p_ref_b),
                 l2=float(np.linalg.norm(p - p_ref) / np.linalg.norm(p_ref)),
-                slope=float(slope), ke=ke, vmax=float(np.sqrt(np.sum(f["vel"] ** 2, 0)).max()))
+                slope=float(slope), ke=ke, density_err_mean=float(compression.mean()),
+                density_err_max=float(compression.max()),
+                vmax=float(np.sqrt(np.sum(f["vel"] ** 2, 0)).max()))
 
 
 def run_hydrostatic(dim: int = 2, dx: float | None = None, t_end: float = 2.0,

@@ -144,6 +144,24 @@ def integrate(n, pos, vel, acc, dt, lo, hi, stats):
     stats[2] = bad
 
 
+@njit(**_OPTS)
+def _sum_and_max(a, n):
+    total = 0.0
+    top = 0.0
+    for i in prange(n):
+        total += a[i]
+        top = max(top, a[i])
+    return total, top
+
+
+def sum_and_max(a, n) -> tuple[float, float]:
+    """(sum, max) of the non-negative values a[:n], as host floats (solver errors)."""
+    if n <= 0:
+        return 0.0, 0.0
+    total, top = _sum_and_max(a, n)
+    return float(total), float(top)
+
+
 def permute_fields(n, order, srcs, dsts, vector):
     """dst[..., k] = src[..., order[k]] for every (src, dst) pair (``vector``: which pairs
     are (dim, n) fields)."""

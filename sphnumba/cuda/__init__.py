@@ -293,6 +293,55 @@ def integrate(n, pos, vel, acc, dt, lo, hi, stats):
                                                                  stats)
 
 
+@cache
+def _sum_max_kernel(dtype):
+    nbt = from_dtype(np.dtype(dtype))
+    zero = np.dtype(dtype).type(0)
+
+    @cuda.jit
+    def kernel(a, n, out):
+        ss = cuda.shared.array(TPB, dtype=nbt)
+        sm = cuda.shared.array(TPB, dtype=nbt)
+        t = cuda.threadIdx.x
+        i = cuda.grid(1)
+        v = zero
+        if i < n:
+            v = a[i]
+        ss[t] = v
+        sm[t] = v
+        cuda.syncthreads()
+        s = TPB // 2
+        while s > 0:
+            if t < s:
+                ss[t] += ss[t + s]
+                sm[t] = max(sm[t], sm[t + s])
+            cuda.syncthreads()
+            s //= 2
+        if t == 0:
+            cuda.atomic.add(out, 0, ss[0])
+            cuda.atomic.max(out, 1, sm[0])
+
+    return kernel
+
+
+@lru_cache(maxsize=4)
+def _sum_max_buffer(dtype):
+    return cuda.device_array(2, dtype=dtype)
+
+
+def sum_and_max(a, n) -> tuple[float, float]:
+    """(sum, max) of the non-negative values a[:n], as host floats (solver errors): the
+    one copy a solver iteration makes."""
+    if n <= 0:
+        return 0.0, 0.0
+    dt = np.dtype(a.dtype).type
+    out = _sum_max_buffer(dt)
+    _fill[1, TPB](out, 0)
+    _sum_max_kernel(dt)[_blocks(n), TPB](a, n, out)
+    h = out.copy_to_host()
+    return float(h[0]), float(h[1])
+
+
 def raw_kernels(dtype) -> dict:
     """The hand-written kernels of this module with a representative signature each
     (for the compile-only tests): name -> (python function, argument types)."""
@@ -314,6 +363,7 @@ def raw_kernels(dtype) -> dict:
         "permute_scalar": (_permute_scalar.py_func, (t.int64, i32, sca, sca)),
         "integrate": (_integrate_kernel(np.dtype(dtype).type).py_func,
                       (t.int64, vec, vec, vec, f, sca, sca, sca)),
+        "sum_and_max": (_sum_max_kernel(np.dtype(dtype).type).py_func, (sca, t.int64, sca)),
     }
 
 

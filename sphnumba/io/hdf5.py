@@ -8,6 +8,9 @@ Layout (format ``sphnumba-1``)::
     /frames/NNNNNN    group per frame, attrs t [s], dt [s], step;
                       datasets pos, vel (dim, n) [m, m/s], rho [kg/m^d], p [Pa],
                       m [kg], id (particles in the solver's Z-order; ``id`` is stable)
+    /steps/NAME       (n_steps,) per-step diagnostics, one entry per step, appended at
+                      every frame: step, t [s], dt [s], iterations, error [-] (the
+                      solver's controlled density error), vmax [m/s]
 """
 
 from __future__ import annotations
@@ -18,6 +21,8 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+
+from ..steplog import COLUMNS
 
 FORMAT = "sphnumba-1"
 FRAME_FIELDS = ("pos", "vel", "rho", "p", "m", "id")
@@ -49,6 +54,7 @@ class HDF5Writer:
         self.fields = fields
         self._file: h5py.File | None = None
         self.frames = 0
+        self._steps_seen = 0
 
     def _open(self, sim) -> h5py.File:
         from .. import __version__
@@ -65,8 +71,25 @@ class HDF5Writer:
         for k, v in wf.items():
             w.create_dataset(k, data=v)
         f.create_group("frames")
+        steps = f.create_group("steps")
+        steps.attrs["doc"] = "per-step diagnostics: " + ", ".join(COLUMNS)
+        for name in COLUMNS:
+            steps.create_dataset(name, shape=(0,), maxshape=(None,), dtype="f8",
+                                 chunks=(4096,))
         f.flush()
         return f
+
+    def _append_steps(self, sim) -> None:
+        rows = sim.step_log.since(self._steps_seen)
+        self._steps_seen = sim.step_log.count
+        if len(rows) == 0:
+            return
+        g = self._file["steps"]
+        for k, name in enumerate(COLUMNS):
+            d = g[name]
+            n0 = d.shape[0]
+            d.resize((n0 + len(rows),))
+            d[n0:] = rows[:, k]
 
     def __call__(self, sim) -> None:
         if self._file is None:
@@ -82,6 +105,7 @@ class HDF5Writer:
         for name in self.fields:
             if name in data:
                 g.create_dataset(name, data=data[name])
+        self._append_steps(sim)
         self.frames += 1
         self._file.flush()
 
@@ -119,6 +143,13 @@ class Results:
 
     def __len__(self) -> int:
         return len(self._names)
+
+    def step_diagnostics(self) -> dict[str, np.ndarray]:
+        """Per-step diagnostics (step, t, dt, iterations, error, vmax) up to the last frame."""
+        with h5py.File(self.path, "r", locking=False) as f:
+            if "steps" not in f:
+                return {k: np.zeros(0) for k in COLUMNS}
+            return {k: f["steps"][k][()] for k in COLUMNS}
 
     @property
     def scene(self):

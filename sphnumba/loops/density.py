@@ -21,9 +21,9 @@ from .traversal import make_traversal
 @cache
 def make_density_body(
     dim: int, dtype: type, kernel: str, traversal: str, has_boundary: bool,
-    normalise: bool, clamp_negative: bool,
+    normalise: bool, clamp_negative: bool, eos: bool = True,
 ):
-    """Density of fluid particle i, then its Tait pressure.
+    """Density of fluid particle i, then (if ``eos``) its Tait pressure into ``p``.
 
     normalise=False: rho_i = sum_j m_j W_ij + sum_b psi_b W_ib (``rho_in`` unused).
     normalise=True:  rho_i = (sum_j m_j W_ij + sum_b psi_b W_ib)
@@ -81,7 +81,8 @@ def make_density_body(
         if normalise:
             rho = num / den
         rho_out[i] = rho
-        p[i] = tait(rho, prm[P.INV_RHO0], prm[P.TAIT_B])
+        if eos:
+            p[i] = tait(rho, prm[P.INV_RHO0], prm[P.TAIT_B])
 
     return density
 
@@ -121,7 +122,7 @@ def make_boundary_volume_body(dim: int, dtype: type, kernel: str):
 
 @cache
 def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
-                            clamp_negative: bool):
+                            clamp_negative: bool, update_mass: bool = True):
     """Wall pressure extrapolated from the fluid (Adami, Hu & Adams 2012, eq. 27), for a
     static wall (a_w = 0):
 
@@ -132,6 +133,8 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
     ``bmass[w] = rho_w V_w`` that the next density summation uses, so that fluid next to
     a wall sees the density the wall stands for. Signature
     ``(i, prm, bpos, bvol, bmass, bp, bpr2, pos, rho, p, gf, gi, rank, ca, cb)``; ``bp`` gets p_w.
+    ``update_mass=False`` leaves ``bmass`` alone (the wall pressure as a reading only, for
+    solvers whose boundary masses stay rho0 V_w).
     """
     f = kernel_shape(kernel, dim, dtype).f
     t = make_traversal(traversal, dim, dtype)
@@ -172,6 +175,7 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
         rw = prm[P.RHO0] * math.pow(pw / prm[P.TAIT_B] + one, inv_gamma)
         bp[i] = pw
         bpr2[i] = pw / (rw * rw)
-        bmass[i] = rw * bvol[i]
+        if update_mass:
+            bmass[i] = rw * bvol[i]
 
     return wall_pressure

@@ -6,8 +6,9 @@ Signature::
     body(i, prm, pos, vel, rho, p, m, acc, gf, gi, rank, ca, cb, bpos, bpsi, bca, bcb, bpr2)
 
 Only the terms the scene needs are compiled (``pressure``, ``artificial``,
-``laminar``, ``has_boundary``, ``wall_viscosity``); ``pressure=False`` gives the
-non-pressure accelerations that PCISPH and IISPH start from.
+``laminar``, ``has_boundary``, ``wall_viscosity``, ``gravity``); ``pressure=False``
+gives the non-pressure accelerations that PCISPH and IISPH start from, and
+``pressure=True`` with nothing else their pressure accelerations.
 
 Wall pressure (``walls``): "adami" takes p_w/rho_w^2 from ``bpr2`` (extrapolated each
 step, Adami et al. 2012); "mirror" uses p_w = p_i, rho_w = rho_i (Band et al. 2018).
@@ -29,7 +30,7 @@ from .traversal import make_traversal
 def make_forces_body(
     dim: int, dtype: type, kernel: str, traversal: str, has_boundary: bool,
     pressure: bool, artificial: bool, laminar: bool, wall_viscosity: bool,
-    walls: str = "adami",
+    walls: str = "adami", gravity: bool = True,
 ):
     """Build the acceleration body for one feature set (see module docstring)."""
     g = kernel_shape(kernel, dim, dtype).g
@@ -63,9 +64,13 @@ def make_forces_body(
         eps2 = prm[P.EPS2]
         rho_i = rho[i]
         pi_rho2 = p[i] / (rho_i * rho_i)
-        ax = prm[P.GX]
-        ay = prm[P.GY]
-        az = prm[P.GZ]
+        ax = zero
+        ay = zero
+        az = zero
+        if gravity:
+            ax = prm[P.GX]
+            ay = prm[P.GY]
+            az = prm[P.GZ]
         for k in range(ncells):
             r = cell_rank_at(k, cx, cy, cz, gi, rank)
             j, stop = span(ca, cb, r)

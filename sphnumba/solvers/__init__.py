@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 from .base import Solver
+from .iisph import IISPH
+from .pcisph import PCISPH
 from .wcsph import WCSPH
 
-SOLVERS: dict[str, type[Solver]] = {"wcsph": WCSPH}
+SOLVERS: dict[str, type[Solver]] = {"wcsph": WCSPH, "pcisph": PCISPH, "iisph": IISPH}
 
 
 def solver_class(name: str) -> type[Solver]:

@@ -13,16 +13,48 @@ from ..loops.forces import make_forces_body
 
 
 class Solver:
-    """Base class: holds the simulation's arrays and the bodies it compiles."""
+    """Base class: holds the simulation's arrays and the bodies it compiles.
+
+    Subclasses set ``name``, ``acoustic_cfl``, ``warm_pressure`` and ``defaults`` (their
+    options with default values: unknown options are refused, values are validated by
+    ``validate_options``) and implement ``accelerations``.
+    """
 
     name = "base"
     #: whether the time step is limited by the speed of sound (weakly compressible)
     acoustic_cfl = True
+    #: whether the pressure field carries over between steps (warm start): then the
+    #: Simulation lets sorts permute it
+    warm_pressure = False
+    #: solver options and their defaults
+    defaults: dict = {}
 
     def __init__(self, sim, **options):
-        if options:
-            raise ValueError(f"solver {self.name!r} takes no options {sorted(options)}")
+        unknown = sorted(set(options) - set(self.defaults))
+        if unknown:
+            allowed = ", ".join(self.defaults) or "none"
+            raise ValueError(f"solver {self.name!r} has no option(s) {unknown}; "
+                             f"its options are: {allowed}")
+        self.options = {**self.defaults, **options}
+        self.validate_options(self.options)
         self.sim = sim
+
+    @classmethod
+    def validate_options(cls, options: dict) -> None:
+        """Raise ValueError naming a bad option value (subclasses extend)."""
+
+    # -- shared arguments -------------------------------------------------------------
+    @property
+    def grid_args(self) -> tuple:
+        """(gf, gi, rank, ca, cb): the neighbour grid as every gather body takes it."""
+        n = self.sim.neigh
+        ca, cb = n.cell_args
+        return (n.gf, n.gi, n.rank, ca, cb)
+
+    @property
+    def boundary_args(self) -> tuple:
+        """(bpos, bpsi, bca, bcb): the boundary particles with their masses [kg]."""
+        return self.sim.wall_args
 
     # -- compiled pieces ------------------------------------------------------------
     def _features(self) -> dict:
@@ -30,11 +62,13 @@ class Solver:
         return dict(dim=s.dim, dtype=s.dtype, kernel=s.scene.kernel, traversal=s.neigh.kind,
                     has_boundary=s.n_wall > 0)
 
-    def compile_density(self, normalise: bool):
-        """Density (summation or its Shepard normalisation) followed by the Tait pressure."""
+    def compile_density(self, normalise: bool, eos: bool = True):
+        """Density (summation or its Shepard normalisation), then (``eos``) the Tait
+        pressure."""
         f = self._features()
         body = make_density_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
-                                 f["has_boundary"], normalise, self.sim.clamp_negative_pressure)
+                                 f["has_boundary"], normalise, self.sim.clamp_negative_pressure,
+                                 eos)
         return self.sim.be.compile_body(body)
 
     def compile_forces(self, pressure: bool, walls: str = "adami"):
@@ -46,14 +80,41 @@ class Solver:
                                 f["has_boundary"] and fl.wall_alpha_value > 0, walls)
         return s.be.compile_body(body)
 
-    def compile_wall_pressure(self):
+    def compile_pressure_acceleration(self):
+        """The symmetric pressure acceleration alone (no gravity, no viscosity), with the
+        boundary pressure mirrored (p_b = p_i): what PCISPH and IISPH iterate on."""
+        f = self._features()
+        body = make_forces_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
+                                f["has_boundary"], True, False, False, False, "mirror",
+                                gravity=False)
+        return self.sim.be.compile_body(body)
+
+    def density_pass(self, eos: bool = True) -> None:
+        """Run the compiled density bodies (``self.density``, ``self.normalise``)."""
+        s = self.sim
+        f = s.fluid
+        grid, walls = self.grid_args, self.boundary_args
+        if self.normalise is None:
+            self.density(f.n, s.prm, f["pos"], f["m"], f["rho"], f["rho"], f["p"], *grid,
+                         *walls)
+        else:
+            self.density(f.n, s.prm, f["pos"], f["m"], f["rho"], f["rho_sum"], f["p"], *grid,
+                         *walls)
+            self.normalise(f.n, s.prm, f["pos"], f["m"], f["rho_sum"], f["rho"], f["p"], *grid,
+                           *walls)
+
+    def compile_wall_pressure(self, update_mass: bool = True):
         """Adami wall-pressure extrapolation (None when the scene has no walls)."""
         f = self._features()
         if not f["has_boundary"]:
             return None
         body = make_wall_pressure_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
-                                       self.sim.clamp_negative_pressure)
+                                       self.sim.clamp_negative_pressure, update_mass)
         return self.sim.be.compile_body(body)
+
+    def refresh_wall_pressure(self) -> None:
+        """Bring the walls' pressure reading up to date before it is read (solvers that
+        do not use it every step compute it here, on demand)."""
 
     def update_wall_pressure(self, kernel) -> None:
         """Run the wall-pressure body over the wall particles (no-op without walls)."""
@@ -77,7 +138,8 @@ class Solver:
         raise NotImplementedError
 
     def time_step(self, vmax: float, amax: float) -> float:
-        """Largest stable dt [s]: CFL on (c0 +) |v|max, force limit, viscous limit."""
+        """Largest stable dt [s]: CFL on (c0 +) |v|max, force limit, the explicit viscous
+        limit 0.125 h^2 / nu_eff."""
         s = self.sim
         h = s.scene.h
         speed = vmax + (s.c0 if self.acoustic_cfl else 0.0)
@@ -86,6 +148,16 @@ class Solver:
             limits.append(s.cfl * h / speed)
         if amax > 0:
             limits.append(s.force_cfl * math.sqrt(h / amax))
-        if s.scene.fluid.nu > 0:
-            limits.append(0.125 * h * h / s.scene.fluid.nu)
+        nu = self.effective_viscosity()
+        if nu > 0:
+            limits.append(0.125 * h * h / nu)
         return min(limits)
+
+    def effective_viscosity(self) -> float:
+        """Kinematic viscosity [m^2/s] the explicit viscous terms amount to: nu plus the
+        artificial viscosity's alpha c0 h / (2 (d + 2)) (Monaghan 2005, sec. 4.4.2), the
+        larger of the fluid's and the walls' alpha."""
+        s = self.sim
+        fl = s.scene.fluid
+        alpha = max(fl.alpha, fl.wall_alpha_value if s.n_wall else 0.0)
+        return fl.nu + alpha * s.c0 * s.scene.h / (2 * (s.dim + 2))

@@ -24,16 +24,8 @@ class WCSPH(Solver):
         """Density, pressure and forces for the current positions."""
         s = self.sim
         f = s.fluid
-        ca, cb = s.neigh.cell_args
-        grid = (s.neigh.gf, s.neigh.gi, s.neigh.rank, ca, cb)
-        if self.normalise is None:
-            self.density(f.n, s.prm, f["pos"], f["m"], f["rho"], f["rho"], f["p"], *grid,
-                         *s.wall_args)
-        else:
-            self.density(f.n, s.prm, f["pos"], f["m"], f["rho"], f["rho_sum"], f["p"], *grid,
-                         *s.wall_args)
-            self.normalise(f.n, s.prm, f["pos"], f["m"], f["rho_sum"], f["rho"], f["p"], *grid,
-                           *s.wall_args)
+        grid = self.grid_args
+        self.density_pass()
         s._mark("density")
         self.update_wall_pressure(self.wall_pressure)
         s._mark("wall_pressure")

@@ -1,0 +1,32 @@
+"""Per-particle bodies that read no neighbours (vector fields shaped (dim, n))."""
+
+from __future__ import annotations
+
+from functools import cache
+
+from .._jit import physics, typed
+
+
+@cache
+def make_add_body(dim: int):
+    """a += b, signature ``(i, a, b)``."""
+
+    @physics
+    def add(i, a, b):
+        for k in range(dim):
+            a[k, i] += b[k, i]
+
+    return add
+
+
+@cache
+def make_zero_body(dim: int, dtype: type):
+    """a = 0, signature ``(i, a)``."""
+    (zero,) = typed(dtype, 0)
+
+    @physics
+    def zero_vector(i, a):
+        for k in range(dim):
+            a[k, i] = zero
+
+    return zero_vector

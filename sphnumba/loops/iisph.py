@@ -1,0 +1,190 @@
+"""IISPH bodies (Ihmsen et al. 2014, "Implicit incompressible SPH"; thesis 2.2.9,
+algorithm 4.5), in the pressure-acceleration form of the pressure Poisson equation.
+
+The discrete continuity equation over one step with v = v_adv + dt a_p gives, for
+every fluid particle i (static boundary particles b of mass psi_b),
+
+    rho_i + dt sum_j m_j (v_adv,i - v_adv,j).gradW_ij + dt sum_b psi_b v_adv,i.gradW_ib
+          = rho_adv,i                                                  (Ihmsen eq. 4)
+    (A p)_i = dt^2 [sum_j m_j (a_p,i - a_p,j).gradW_ij + sum_b psi_b a_p,i.gradW_ib]
+    (A p)_i = rho0 - rho_adv,i                                         (Ihmsen eq. 8)
+
+with a_p the symmetric pressure acceleration and boundary pressure mirrored
+(p_b = p_i, rho_b = rho_i; Band et al. 2018). The diagonal of A (Ihmsen eq. 9 in
+this form) is
+
+    a_ii = dt^2 [d_i.(G_f + G_b) - m_i/rho_i^2 sum_j m_j |gradW_ij|^2],
+    d_i = -(G_f + 2 G_b)/rho_i^2,  G_f = sum_j m_j gradW_ij,  G_b = sum_b psi_b gradW_ib,
+
+and relaxed Jacobi updates p_i <- max(0, p_i + omega (rho0 - rho_adv,i - (A p)_i)/a_ii)
+(Ihmsen eq. 10).
+
+Signatures::
+
+    predict(i, prm, dt, warm, pos, vel, acc, rho, m, p, rho_adv, aii,
+            gf, gi, rank, ca, cb, bpos, bpsi, bca, bcb)
+    solve(i, prm, dt, omega, pos, rho, m, acc_p, rho_adv, aii, p, p_new, err,
+          gf, gi, rank, ca, cb, bpos, bpsi, bca, bcb)
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+from .._jit import physics, typed
+from ..physics import params as P
+from ..physics.kernels import kernel_shape
+from .traversal import make_traversal
+
+
+@cache
+def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
+                            has_boundary: bool):
+    """Advected density rho_adv [kg/m^d] and the diagonal a_ii [kg/m^d per Pa] of A
+    from the non-pressure accelerations in ``acc``; scales the warm-start pressure
+    ``p`` by ``warm`` (Ihmsen et al. 2014 use 0.5)."""
+    g = kernel_shape(kernel, dim, dtype).g
+    t = make_traversal(traversal, dim, dtype)
+    tb = make_traversal("ranges", dim, dtype)
+    load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
+    b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    zero, one, two = typed(dtype, 0, 1, 2)
+
+    @physics
+    def predict(i, prm, dt, warm, pos, vel, acc, rho, m, p, rho_adv, aii, gf, gi, rank, ca,
+                cb, bpos, bpsi, bca, bcb):
+        xi, yi, zi = load(pos, i)
+        ui, vi, wi = load(vel, i)
+        ai, bi, ci = load(acc, i)
+        ui += dt * ai
+        vi += dt * bi
+        wi += dt * ci
+        cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
+        inv_h = prm[P.INV_H]
+        s2 = prm[P.SUPPORT2]
+        gnorm = prm[P.G_NORM]
+        div = zero
+        gfx = zero
+        gfy = zero
+        gfz = zero
+        sg2 = zero
+        for k in range(ncells):
+            r = cell_rank_at(k, cx, cy, cz, gi, rank)
+            j, stop = span(ca, cb, r)
+            while more(j, stop):
+                xj, yj, zj = load(pos, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 < s2 and j != i:
+                    gw = m[j] * gnorm * g(math.sqrt(r2) * inv_h)
+                    uj, vj, wj = load(vel, j)
+                    aj, bj, cj = load(acc, j)
+                    div += gw * ((ui - uj - dt * aj) * dx + (vi - vj - dt * bj) * dy
+                                 + (wi - wj - dt * cj) * dz)
+                    gfx += gw * dx
+                    gfy += gw * dy
+                    gfz += gw * dz
+                    sg2 += gw * gw * r2 / m[j]
+                j = advance(cb, j)
+        gbx = zero
+        gby = zero
+        gbz = zero
+        if has_boundary:
+            for k in range(b_ncells):
+                r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
+                j, stop = b_span(bca, bcb, r)
+                while b_more(j, stop):
+                    xj, yj, zj = load(bpos, j)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 < s2:
+                        gw = bpsi[j] * gnorm * g(math.sqrt(r2) * inv_h)
+                        div += gw * (ui * dx + vi * dy + wi * dz)
+                        gbx += gw * dx
+                        gby += gw * dy
+                        gbz += gw * dz
+                    j = b_advance(bcb, j)
+        rho_i = rho[i]
+        inv_r2 = one / (rho_i * rho_i)
+        d_dot = -((gfx + two * gbx) * (gfx + gbx) + (gfy + two * gby) * (gfy + gby)
+                  + (gfz + two * gbz) * (gfz + gbz))
+        rho_adv[i] = rho_i + dt * div
+        aii[i] = dt * dt * inv_r2 * (d_dot - m[i] * sg2)
+        p[i] = warm * p[i]
+
+    return predict
+
+
+@cache
+def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
+                          has_boundary: bool):
+    """One relaxed Jacobi sweep: (A p)_i from the pressure accelerations ``acc_p`` of
+    the current pressures ``p``; writes the updated pressure to ``p_new`` [Pa] and the
+    compression error of the current pressures, max(0, rho_adv + (A p) - rho0)/rho0,
+    to ``err`` [-] (only compression counts, so signed errors cannot cancel)."""
+    g = kernel_shape(kernel, dim, dtype).g
+    t = make_traversal(traversal, dim, dtype)
+    tb = make_traversal("ranges", dim, dtype)
+    load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
+    b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    (zero,) = typed(dtype, 0)
+
+    @physics
+    def solve(i, prm, dt, omega, pos, rho, m, acc_p, rho_adv, aii, p, p_new, err, gf, gi,
+              rank, ca, cb, bpos, bpsi, bca, bcb):
+        xi, yi, zi = load(pos, i)
+        ai, bi, ci = load(acc_p, i)
+        cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
+        inv_h = prm[P.INV_H]
+        s2 = prm[P.SUPPORT2]
+        gnorm = prm[P.G_NORM]
+        s = zero
+        for k in range(ncells):
+            r = cell_rank_at(k, cx, cy, cz, gi, rank)
+            j, stop = span(ca, cb, r)
+            while more(j, stop):
+                xj, yj, zj = load(pos, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 < s2 and j != i:
+                    gw = m[j] * gnorm * g(math.sqrt(r2) * inv_h)
+                    aj, bj, cj = load(acc_p, j)
+                    s += gw * ((ai - aj) * dx + (bi - bj) * dy + (ci - cj) * dz)
+                j = advance(cb, j)
+        if has_boundary:
+            for k in range(b_ncells):
+                r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
+                j, stop = b_span(bca, bcb, r)
+                while b_more(j, stop):
+                    xj, yj, zj = load(bpos, j)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 < s2:
+                        gw = bpsi[j] * gnorm * g(math.sqrt(r2) * inv_h)
+                        s += gw * (ai * dx + bi * dy + ci * dz)
+                    j = b_advance(bcb, j)
+        ap = dt * dt * s
+        rho0 = prm[P.RHO0]
+        residual = rho0 - rho_adv[i] - ap
+        e = -residual * prm[P.INV_RHO0]
+        if e < zero:
+            e = zero
+        err[i] = e
+        d = aii[i]
+        pn = zero
+        if d < zero:
+            pn = p[i] + omega * residual / d
+        if pn < zero:
+            pn = zero
+        p_new[i] = pn
+
+    return solve

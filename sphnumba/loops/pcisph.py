@@ -1,0 +1,97 @@
+"""PCISPH bodies (Solenthaler & Pajarola 2009, "Predictive-corrective incompressible
+SPH"; thesis 2.2.8, algorithm 4.4).
+
+Each iteration predicts positions with the current pressure accelerations,
+x*_i = x_i + dt (v_i + dt (a_adv,i + a_p,i)) (their eq. 3 with symplectic Euler), sums
+the density at x* over the neighbours found at x (fluid and static boundary), and
+corrects the pressure by p_i += delta (rho*_i - rho0) (their eq. 8), clamped at zero
+for the free surface. delta is precomputed on a prototype particle with a full
+neighbourhood (see ``sphnumba.solvers.pcisph``).
+
+Signatures::
+
+    predict_positions(i, dt, pos, vel, acc, acc_p, pos_pred)
+    correct(i, prm, delta, pos_pred, m, p, p_new, err, gf, gi, rank, ca, cb,
+            bpos, bpsi, bca, bcb)
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+
+from .._jit import physics, typed
+from ..physics import params as P
+from ..physics.kernels import kernel_shape
+from .traversal import make_traversal
+
+
+@cache
+def make_predict_positions_body(dim: int):
+    """x* = x + dt (v + dt (a_adv + a_p)) [m] into ``pos_pred``."""
+
+    @physics
+    def predict_positions(i, dt, pos, vel, acc, acc_p, pos_pred):
+        for a in range(dim):
+            pos_pred[a, i] = pos[a, i] + dt * (vel[a, i] + dt * (acc[a, i] + acc_p[a, i]))
+
+    return predict_positions
+
+
+@cache
+def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
+                             has_boundary: bool):
+    """Predicted density at ``pos_pred`` and the pressure correction: writes
+    p_new = max(0, p + delta (rho* - rho0)) [Pa] and the compression error
+    max(0, rho* - rho0)/rho0 [-] to ``err``."""
+    f = kernel_shape(kernel, dim, dtype).f
+    t = make_traversal(traversal, dim, dtype)
+    tb = make_traversal("ranges", dim, dtype)
+    load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
+    b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    (zero,) = typed(dtype, 0)
+
+    @physics
+    def correct(i, prm, delta, pos_pred, m, p, p_new, err, gf, gi, rank, ca, cb, bpos, bpsi,
+                bca, bcb):
+        xi, yi, zi = load(pos_pred, i)
+        cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
+        inv_h = prm[P.INV_H]
+        s2 = prm[P.SUPPORT2]
+        num = zero
+        for k in range(ncells):
+            r = cell_rank_at(k, cx, cy, cz, gi, rank)
+            j, stop = span(ca, cb, r)
+            while more(j, stop):
+                xj, yj, zj = load(pos_pred, j)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                r2 = dx * dx + dy * dy + dz * dz
+                if r2 < s2:
+                    num += m[j] * f(math.sqrt(r2) * inv_h)
+                j = advance(cb, j)
+        if has_boundary:
+            for k in range(b_ncells):
+                r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
+                j, stop = b_span(bca, bcb, r)
+                while b_more(j, stop):
+                    xj, yj, zj = load(bpos, j)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 < s2:
+                        num += bpsi[j] * f(math.sqrt(r2) * inv_h)
+                    j = b_advance(bcb, j)
+        drho = num * prm[P.W_NORM] - prm[P.RHO0]
+        e = drho * prm[P.INV_RHO0]
+        if e < zero:
+            e = zero
+        err[i] = e
+        pn = p[i] + delta * drho
+        if pn < zero:
+            pn = zero
+        p_new[i] = pn
+
+    return correct

@@ -1,0 +1,69 @@
+"""Implicit incompressible SPH (Ihmsen et al. 2014; thesis 2.2.9, algorithm 4.5):
+relaxed Jacobi on the pressure Poisson equation, warm-started from the last step's
+pressure, iterated until the mean compression error is below ``max_error``.
+
+The bodies and the equations are in ``sphnumba.loops.iisph``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..loops.iisph import make_iisph_predict_body, make_iisph_solve_body
+from .incompressible import IncompressibleSolver
+
+
+class IISPH(IncompressibleSolver):
+    """IISPH: options max_error (mean compression, default 0.1 %), max_iterations (100),
+    min_iterations (2), omega (Jacobi relaxation, 0.5), warm_start (factor on the last
+    step's pressure, 0.5 as in Ihmsen et al.)."""
+
+    name = "iisph"
+    warm_pressure = True
+    error_kind = "mean"
+    defaults = {**IncompressibleSolver.defaults, "omega": 0.5, "warm_start": 0.5}
+
+    @classmethod
+    def validate_options(cls, options: dict) -> None:
+        super().validate_options(options)
+        w = options["omega"]
+        if not (isinstance(w, (int, float)) and math.isfinite(w) and 0 < w <= 1):
+            raise ValueError(f"omega (Jacobi relaxation) must lie in (0, 1], got {w!r}")
+        ws = options["warm_start"]
+        if not (isinstance(ws, (int, float)) and math.isfinite(ws) and 0 <= ws <= 1):
+            raise ValueError(f"warm_start (factor on the last pressure) must lie in [0, 1], "
+                             f"got {ws!r}")
+
+    def __init__(self, sim, **options):
+        super().__init__(sim, **options)
+        feat = self._features()
+        key = (feat["dim"], feat["dtype"], feat["kernel"], feat["traversal"],
+               feat["has_boundary"])
+        self.predict = sim.be.compile_body(make_iisph_predict_body(*key))
+        self.solve = sim.be.compile_body(make_iisph_solve_body(*key))
+        self.rho_adv = sim.be.asarray(np.zeros(sim.fluid.n, dtype=sim.dtype))
+        self.aii = sim.be.asarray(np.zeros(sim.fluid.n, dtype=sim.dtype))
+
+    def solve_pressure(self, dt) -> tuple[int, float, float]:
+        """Relaxed Jacobi until the mean compression error <= max_error."""
+        s = self.sim
+        f = s.fluid
+        o = self.options
+        grid, walls = self.grid_args, self.boundary_args
+        omega = s.dtype(o["omega"])
+        self.predict(f.n, s.prm, dt, s.dtype(o["warm_start"]), f["pos"], f["vel"], f["acc"],
+                     f["rho"], f["m"], f["p"], self.rho_adv, self.aii, *grid, *walls)
+        it = 0
+        while True:
+            it += 1
+            self.pressure_acceleration()
+            self.solve(f.n, s.prm, dt, omega, f["pos"], f["rho"], f["m"], self.acc_p,
+                       self.rho_adv, self.aii, f["p"], self.p_new, self.err, *grid, *walls)
+            mean, top = self.errors()
+            done = it >= o["min_iterations"] and mean <= o["max_error"]
+            if done or it >= o["max_iterations"] or not math.isfinite(mean):
+                # p and acc_p are the iterate whose error was measured
+                return it, mean, top
+            self.swap_pressure()

@@ -1,0 +1,162 @@
+"""PCISPH and IISPH: convergence to their tolerance, honest diagnostics, options,
+the shared solver interface, and (slow) the hydrostatic tank and the dam break."""
+
+import numpy as np
+import pytest
+
+import sphnumba as s
+from sphnumba.solvers import SOLVERS
+from sphnumba.solvers.incompressible import IncompressibleSolver
+
+IMPLICIT = ("pcisph", "iisph")
+
+
+def compressed_block(solver, squeeze=0.99, dt=2e-3, **options):
+    """A 1 x 1 m block at rest without gravity, its spacing squeezed by ``squeeze``
+    about the centre: density 1/squeeze^2 - 1 ~ 2 % above rho0 inside."""
+    sc = s.Scene(dim=2, dx=0.05, gravity=(0, 0), domain=((-2, -2), (3, 3)), c0=20.0)
+    sc.add_block(lo=(0, 0), hi=(1.0, 1.0), hydrostatic=False)
+    sim = s.Simulation(sc, solver=solver, dt=dt, solver_options=options or None)
+    pos = sim.fluid.host("pos")
+    c = pos.mean(axis=1, keepdims=True)
+    sim.fluid["pos"][:] = c + squeeze * (pos - c)
+    sim.neigh.update(force=True)
+    return sim
+
+
+def summation_density(sim):
+    sim.neigh.update(force=True)
+    sim.solver.density_pass(eos=False)
+    return sim.fluid.host("rho")
+
+
+@pytest.mark.parametrize("solver", IMPLICIT)
+def test_converges_to_its_tolerance_on_a_compressed_block(solver):
+    # ~2 % (IISPH) and ~6 % (PCISPH) compressed: both well outside their tolerances
+    sim = compressed_block(solver, squeeze=0.99 if solver == "iisph" else 0.97)
+    tol = sim.solver.options["max_error"]
+    rho = summation_density(sim)
+    before = np.maximum(rho - 1000.0, 0).max() / 1000.0
+    assert before > 5 * tol  # the block starts well outside the tolerance
+    d = sim.step()
+    assert d["converged"] and d["iterations"] > sim.solver.options["min_iterations"]
+    assert d["error"] <= tol
+    # the error the solver reports is that of the state it hands to the integrator:
+    # the summation density at the new positions agrees (PCISPH predicts with exactly
+    # that summation; IISPH with the linearised continuity equation, whose neglected
+    # second-order term, ~ (2 % strain)^2 relative, allows 1.5 x)
+    e = np.maximum(summation_density(sim) - 1000.0, 0) / 1000.0
+    measured = e.mean() if solver == "iisph" else e.max()
+    if solver == "pcisph":
+        assert measured == pytest.approx(d["error"], rel=1e-6, abs=1e-9)
+    else:
+        assert measured <= 1.5 * tol
+
+
+@pytest.mark.parametrize("solver", IMPLICIT)
+def test_unconverged_solve_says_so_and_never_returns_nan(solver):
+    sim = compressed_block(solver, squeeze=0.97, max_iterations=2, min_iterations=1)
+    d = sim.step()
+    assert d["iterations"] == 2
+    assert not d["converged"] and d["error"] > sim.solver.options["max_error"]
+    assert sim.solver.unconverged_steps == 1
+    f = sim.fields()
+    assert all(np.all(np.isfinite(f[k])) for k in ("pos", "vel", "p"))
+
+
+def test_iisph_warm_start_cuts_iterations_at_rest():
+    sc = s.make_case("hydrostatic-tank-2d", dx=0.05)
+    sim = s.Simulation(sc, solver="iisph", dt=2e-3)
+    first = sim.step()["iterations"]
+    for _ in range(5):
+        later = sim.step()["iterations"]
+    assert later < first / 2, (first, later)
+
+
+@pytest.mark.parametrize("solver", IMPLICIT)
+def test_time_step_follows_the_flow_speed_not_c0(solver):
+    sc = s.make_case("dam-break-2d", dx=0.05)
+    w = s.Simulation(sc, solver="wcsph")
+    sim = s.Simulation(sc, solver=solver)
+    sim.run(0.05)
+    d = sim.diagnostics
+    # limit: cfl h / |v|max, the force limit, the viscous limit and max_dt; never c0
+    limit = min(sim.max_dt, sim.cfl * sc.h / max(d["vmax"], 1e-12),
+                sim.force_cfl * np.sqrt(sc.h / d["amax"]),
+                0.125 * sc.h**2 / sim.solver.effective_viscosity())
+    assert sim.dt == pytest.approx(limit, rel=1e-12)
+    assert sim.dt > 5 * w.dt
+
+
+@pytest.mark.parametrize(
+    "solver,options,match",
+    [("iisph", {"omega": 1.5}, "omega"), ("iisph", {"max_error": 0}, "max_error"),
+     ("pcisph", {"max_iterations": 0}, "max_iterations"),
+     ("pcisph", {"min_iterations": 9, "max_iterations": 3}, "min_iterations"),
+     ("pcisph", {"omega": 0.5}, "no option"), ("wcsph", {"max_error": 0.01}, "no option"),
+     ("iisph", {"max_iterations": 2.5}, "integer")])
+def test_bad_solver_options_are_refused_before_work(solver, options, match):
+    sc = s.make_case("hydrostatic-tank-2d", dx=0.1)
+    with pytest.raises(ValueError, match=match):
+        s.Simulation(sc, solver=solver, solver_options=options)
+
+
+def test_solvers_share_one_interface():
+    assert set(IMPLICIT) <= set(SOLVERS)
+    for name in IMPLICIT:
+        cls = SOLVERS[name]
+        assert issubclass(cls, IncompressibleSolver)
+        # each adds only its pressure part
+        own = {k for k, v in vars(cls).items() if callable(v) and not k.startswith("__")}
+        assert own <= {"solve_pressure", "validate_options"}, own
+
+
+def test_diagnostics_reach_observers_the_file_and_the_progress_bar(tmp_path):
+    import io
+
+    from sphnumba.progress import ProgressBar
+
+    sc = s.make_case("dam-break-2d", dx=0.05)
+    sim = s.Simulation(sc, solver="iisph")
+    seen = []
+    sim.add_observer(lambda sim: seen.append(dict(sim.diagnostics)), every_steps=1)
+    path = tmp_path / "run.h5"
+    sim.add_observer(s.HDF5Writer(path), every_time=0.02)
+    buf = io.StringIO()
+    sim.run(0.05, progress=ProgressBar(stream=buf, interval=0.0))
+    assert all("iterations" in d and "error" in d for d in seen[1:])
+    steps = s.load(path).step_diagnostics()
+    n = len(steps["step"])
+    assert n == sim.step_count or n == s.load(path).steps[-1]
+    np.testing.assert_array_equal(steps["step"], np.arange(1, n + 1))
+    assert np.all(steps["iterations"] >= sim.solver.options["min_iterations"])
+    assert np.all(steps["error"] <= sim.solver.options["max_error"])
+    assert "it " in buf.getvalue() and "err " in buf.getvalue()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("solver", IMPLICIT)
+def test_hydrostatic_tank_2d_bottom_pressure(solver):
+    from validation.hydrostatic import run_hydrostatic
+
+    r = run_hydrostatic(2, dx=0.025, t_end=2.0, window=0.5, solver=solver, backend="cpu")
+    # H/dx = 40: within 1 % of the weight of the column over the floor
+    assert abs(r["p_bottom"] / r["p_bottom_ref"] - 1) < 0.01, r
+    assert abs(r["p_floor"] / r["p_bottom_ref"] - 1) < 0.01, r
+    # the density error each solver controls, from the summation density of the frames
+    if solver == "iisph":
+        assert r["density_err_mean"] <= 1e-3, r
+    else:
+        assert r["density_err_max"] <= 1e-2, r
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("solver", IMPLICIT)
+def test_dam_break_2d_front_against_martin_moyce(solver):
+    from validation.dam_break import run_dam_break
+
+    r = run_dam_break(dx=0.02, solver=solver, backend="cpu")  # a/dx = 25
+    # the same band as WCSPH (tests/test_validation.py): the digitisations of Martin &
+    # Moyce's Table 2 differ by up to 8 % in Z
+    assert r["front_mean_rel_dev"] <= 0.10, r
+    assert r["height_mean_rel_dev"] <= 0.05, r
