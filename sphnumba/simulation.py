@@ -115,7 +115,9 @@ class Simulation:
         self.diagnostics: dict = {}
         self._observers: list[_Observer] = []
         g = float(np.linalg.norm(scene.gravity))
-        self.dt = self.fixed_dt or self.solver.time_step(0.0, g)
+        v0 = built.fluid_vel
+        vmax0 = 0.0 if v0 is None else float(np.sqrt((v0**2).sum(axis=0)).max())
+        self.dt = self.fixed_dt or self.solver.time_step(vmax0, g)
         self.neigh.update(force=True)
         self.solver.prime()
         self._wall_time = 0.0
@@ -129,7 +131,7 @@ class Simulation:
         be, dt, dim, n = self.be, self.dtype, self.dim, built.n_fluid
         f = self.fluid = ParticleSet("fluid", be, n, dim)
         f.register("pos", built.fluid_pos, vector=True, dtype=dt, unit="m")
-        f.register("vel", vector=True, dtype=dt, unit="m/s")
+        f.register("vel", built.fluid_vel, vector=True, dtype=dt, unit="m/s")
         # acc, rho and p are recomputed every step after the sort and before any use,
         # so a sort need not move them
         f.register("acc", vector=True, dtype=dt, permuted=False, unit="m/s^2")

@@ -351,7 +351,10 @@ def _check_overlap(scene: Scene) -> None:
 
 @dataclass
 class BuiltScene:
-    """Particles of a scene (host, float64, shapes (dim, n)) and derived constants."""
+    """Particles of a scene (host, float64, shapes (dim, n)) and derived constants.
+
+    fluid_vel: initial fluid velocities (dim, n) [m/s]; None starts at rest.
+    """
 
     scene: Scene
     fluid_pos: np.ndarray
@@ -362,6 +365,7 @@ class BuiltScene:
     c0: float
     lo: np.ndarray
     hi: np.ndarray
+    fluid_vel: np.ndarray | None = None
 
     @property
     def n_fluid(self) -> int:
