@@ -9,14 +9,17 @@ from . import _import_guard
 _import_guard.install()
 
 from .io.hdf5 import HDF5Writer, Results, load
-from .scene import BoxTank, Fluid, FluidBlock, Scene, SceneError
+from .io.pysph import PySPHWriter, scene_from_pysph
+from .io.vtk import VTKWriter
+from .scene import BoxTank, Fluid, FluidBlock, ParticleScene, Scene, SceneError
 from .scene.cases import CASES, make_case
 from .simulation import Simulation, SimulationError
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError",
+    "Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError", "ParticleScene",
     "Simulation", "SimulationError", "HDF5Writer", "Results", "load",
+    "VTKWriter", "PySPHWriter", "scene_from_pysph",
     "CASES", "make_case", "__version__",
 ]

@@ -1,4 +1,4 @@
-"""The ``sphnumba`` command line: ``cases``, ``run``, ``bench``."""
+"""The ``sphnumba`` command line: ``cases``, ``run``, ``export``, ``bench``."""
 
 from __future__ import annotations
 
@@ -16,17 +16,33 @@ def _cmd_cases(args) -> int:
     return 0
 
 
+OUTPUT_SUFFIX = {"hdf5": ".h5", "vtk": ".pvd", "pysph": "_output"}
+
+
+def _writer(fmt: str, output: str, overwrite: bool):
+    """The observer writing ``fmt`` ("hdf5" | "vtk" | "pysph") to ``output``."""
+    if fmt == "vtk":
+        from .io.vtk import VTKWriter
+
+        return VTKWriter(output, overwrite=overwrite)
+    if fmt == "pysph":
+        from .io.pysph import PySPHWriter
+
+        return PySPHWriter(output, overwrite=overwrite)
+    from .io.hdf5 import HDF5Writer
+
+    return HDF5Writer(output, overwrite=overwrite)
+
+
 def _cmd_run(args) -> int:
-    from .io.hdf5 import HDF5Writer, check_writable
     from .scene.cases import make_case
     from .simulation import Simulation
 
-    output = args.output or f"{args.case}.h5"
-    check_writable(output, args.overwrite)
+    output = args.output or f"{args.case}{OUTPUT_SUFFIX[args.format]}"
+    writer = _writer(args.format, output, args.overwrite)  # checks the output before work
     scene = make_case(args.case, dx=args.dx)
     sim = Simulation(scene, solver=args.solver, backend=args.backend,
                      neighbours=args.neighbours, dtype=args.dtype, density=args.density)
-    writer = HDF5Writer(output, overwrite=args.overwrite)
     sim.add_observer(writer, every_time=args.every)
     print(f"{args.case}: {sim.n_fluid} fluid + {sim.n_wall} wall particles, dx = {scene.dx:g} m, "
           f"{args.solver} on {args.backend} ({args.neighbours}, {sim.describe()['dtype']}), "
@@ -41,6 +57,19 @@ def _cmd_run(args) -> int:
     print(f"done: {sim.step_count} steps to t = {sim.t:.4g} s in {wall:.1f} s "
           f"({ups / 1e6:.2f} M particle-updates/s), {writer.frames} frames in {output}",
           file=sys.stderr)
+    return 0
+
+
+def _cmd_export(args) -> int:
+    if args.to == "vtk":
+        from .io.vtk import export_vtk
+
+        out = export_vtk(args.file, args.out, overwrite=args.overwrite)
+    else:
+        from .io.pysph import export_pysph
+
+        out = export_pysph(args.file, args.out, overwrite=args.overwrite)
+    print(f"{args.file} -> {out}", file=sys.stderr)
     return 0
 
 
@@ -63,11 +92,23 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--dtype", default=None, choices=["float32", "float64"],
                    help="default: float64 on cpu, float32 on cuda")
     r.add_argument("--density", default="summation", choices=["summation", "shepard"])
-    r.add_argument("--output", default=None, help="HDF5 file (default CASE.h5)")
+    r.add_argument("--format", default="hdf5", choices=list(OUTPUT_SUFFIX),
+                   help="hdf5 (ours, default), vtk (.pvd series for ParaView) or pysph "
+                        "(a folder in PySPH's layout)")
+    r.add_argument("--output", default=None,
+                   help="output (default CASE.h5, CASE.pvd or CASE_output by --format)")
     r.add_argument("--every", type=float, default=0.02, help="seconds between frames")
     r.add_argument("--overwrite", action="store_true", help="replace an existing output")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_run)
+    e = sub.add_parser("export", help="convert a sphnumba HDF5 file to VTK or PySPH's layout")
+    e.add_argument("file", help="sphnumba HDF5 results file")
+    e.add_argument("--to", required=True, choices=["vtk", "pysph"],
+                   help="vtk: .pvd series for ParaView; pysph: a folder in PySPH's layout")
+    e.add_argument("--out", default=None,
+                   help="output (default: FILE's stem + .pvd, or + _output for pysph)")
+    e.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    e.set_defaults(func=_cmd_export)
     sub.add_parser("bench", help="speed tables: sphnumba bench --help")
     return p
 
