@@ -11,6 +11,7 @@ _import_guard.install()
 from .io.hdf5 import HDF5Writer, Results, load
 from .scene import BoxTank, Fluid, FluidBlock, Scene, SceneError
 from .scene.cases import CASES, make_case
+from .scene.files import RunSettings, SceneFileError, load_scene_file, save_scene_file
 from .simulation import Simulation, SimulationError
 
 __version__ = "0.1.0"
@@ -18,5 +19,6 @@ __version__ = "0.1.0"
 __all__ = [
     "Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError",
     "Simulation", "SimulationError", "HDF5Writer", "Results", "load",
-    "CASES", "make_case", "__version__",
+    "CASES", "make_case", "load_scene_file", "save_scene_file", "RunSettings",
+    "SceneFileError", "__version__",
 ]

@@ -10,6 +10,15 @@ import time
 def _cmd_cases(args) -> int:
     from .scene.cases import CASES, DESCRIPTIONS
 
+    if args.write:
+        from .scene.cases import make_case
+        from .scene.files import RunSettings, save_scene_file
+
+        name, path = args.write
+        run = RunSettings(t_end=args.t_end, output=f"{name}.h5")
+        save_scene_file(path, make_case(name, dx=args.dx), run, overwrite=args.overwrite)
+        print(f"wrote {name} to {path}; edit it and run: sphnumba run {path}", file=sys.stderr)
+        return 0
     width = max(len(k) for k in CASES)
     for name in CASES:
         print(f"{name:<{width}}  {DESCRIPTIONS.get(name, '')}")
@@ -18,22 +27,42 @@ def _cmd_cases(args) -> int:
 
 def _cmd_run(args) -> int:
     from .io.hdf5 import HDF5Writer, check_writable
-    from .scene.cases import make_case
+    from .scene.cases import CASES, make_case
+    from .scene.files import Limits, RunSettings, check_scene_size, is_scene_file, load_scene_file
     from .simulation import Simulation
 
-    output = args.output or f"{args.case}.h5"
+    # options given on the command line override a scene file's [run] table
+    given = dict(solver=args.solver, backend=args.backend, neighbours=args.neighbours,
+                 dtype=args.dtype, density=args.density, t_end=args.t_end)
+    given = {k: v for k, v in given.items() if v is not None}
+    limits = Limits(max_particles=args.max_particles)
+    if is_scene_file(args.case):
+        over = {f"run.{k}": v for k, v in given.items()}
+        if args.dx is not None:
+            over["dx"] = args.dx
+        if args.every is not None:
+            over["run.output.every"] = args.every
+        sf = load_scene_file(args.case, limits, over)
+        scene, run = sf.scene, sf.run
+        output = args.output or str(sf.output_path())
+    elif args.case in CASES:
+        scene = make_case(args.case, dx=args.dx)
+        run = RunSettings(**{"t_end": 1.0, **given}).replace(output_every=args.every)
+        check_scene_size(scene, run, limits)
+        output = args.output or f"{args.case}.h5"
+    else:
+        raise ValueError(f"unknown case {args.case!r}: give a scene file (.toml or .json) or "
+                         f"one of {', '.join(CASES)}")
     check_writable(output, args.overwrite)
-    scene = make_case(args.case, dx=args.dx)
-    sim = Simulation(scene, solver=args.solver, backend=args.backend,
-                     neighbours=args.neighbours, dtype=args.dtype, density=args.density)
+    sim = Simulation(scene, **run.simulation_kwargs())
     writer = HDF5Writer(output, overwrite=args.overwrite)
-    sim.add_observer(writer, every_time=args.every)
+    sim.add_observer(writer, every_time=run.output_every)
     print(f"{args.case}: {sim.n_fluid} fluid + {sim.n_wall} wall particles, dx = {scene.dx:g} m, "
-          f"{args.solver} on {args.backend} ({args.neighbours}, {sim.describe()['dtype']}), "
+          f"{run.solver} on {run.backend} ({run.neighbours}, {sim.describe()['dtype']}), "
           f"c0 = {sim.c0:.3g} m/s -> {output}", file=sys.stderr)
     t0 = time.perf_counter()
     try:
-        sim.run(args.t_end, progress=not args.quiet)
+        sim.run(run.t_end, progress=not args.quiet)
     finally:
         writer.close()
     wall = time.perf_counter() - t0
@@ -48,23 +77,37 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for tests and docs)."""
     from .neighbours.grid import STRATEGIES
     from .scene.cases import CASES
+    from .scene.files import DEFAULT_LIMITS
     from .solvers import SOLVERS
 
     p = argparse.ArgumentParser(prog="sphnumba", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
-    sub.add_parser("cases", help="list the built-in cases").set_defaults(func=_cmd_cases)
-    r = sub.add_parser("run", help="run a case and write an HDF5 time series")
-    r.add_argument("case", choices=list(CASES))
-    r.add_argument("--solver", default="wcsph", choices=list(SOLVERS))
-    r.add_argument("--backend", default="cpu", choices=["cpu", "cuda"])
-    r.add_argument("--neighbours", default="zsort", choices=list(STRATEGIES))
+    c = sub.add_parser("cases", help="list the built-in cases, or write one as a scene file")
+    c.add_argument("--write", nargs=2, metavar=("NAME", "FILE"),
+                   help="write case NAME as an editable scene file FILE (.toml or .json)")
+    c.add_argument("--dx", type=float, default=None, help="particle spacing [m] for --write")
+    c.add_argument("--t-end", type=float, default=1.0, help="simulated time [s] for --write")
+    c.add_argument("--overwrite", action="store_true", help="replace an existing FILE")
+    c.set_defaults(func=_cmd_cases)
+    r = sub.add_parser("run", help="run a case or a scene file and write an HDF5 time series")
+    r.add_argument("case", metavar="CASE_OR_FILE",
+                   help=f"a scene file (.toml or .json) or a case: {', '.join(CASES)}")
+    # defaults (None) come from the scene file's [run] table, else from Simulation
+    r.add_argument("--solver", default=None, choices=list(SOLVERS), help="default wcsph")
+    r.add_argument("--backend", default=None, choices=["cpu", "cuda"], help="default cpu")
+    r.add_argument("--neighbours", default=None, choices=list(STRATEGIES), help="default zsort")
     r.add_argument("--dx", type=float, default=None, help="particle spacing [m]")
-    r.add_argument("--t-end", type=float, default=1.0, help="simulated time [s]")
+    r.add_argument("--t-end", type=float, default=None, help="simulated time [s] (default 1)")
     r.add_argument("--dtype", default=None, choices=["float32", "float64"],
                    help="default: float64 on cpu, float32 on cuda")
-    r.add_argument("--density", default="summation", choices=["summation", "shepard"])
-    r.add_argument("--output", default=None, help="HDF5 file (default CASE.h5)")
-    r.add_argument("--every", type=float, default=0.02, help="seconds between frames")
+    r.add_argument("--density", default=None, choices=["summation", "shepard"],
+                   help="default summation")
+    r.add_argument("--output", default=None,
+                   help="HDF5 file (default: the scene file's run.output.path, or CASE.h5)")
+    r.add_argument("--every", type=float, default=None,
+                   help="seconds between frames (default 0.02)")
+    r.add_argument("--max-particles", type=int, default=DEFAULT_LIMITS.max_particles,
+                   help="refuse scenes with more particles (default %(default)s)")
     r.add_argument("--overwrite", action="store_true", help="replace an existing output")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_run)

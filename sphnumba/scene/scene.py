@@ -9,7 +9,9 @@ tank's inner faces (Akinci et al. 2012 boundary particles).
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
+import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,11 +32,18 @@ class SceneError(ValueError):
     """A scene parameter is invalid; the message says which, its value and what is allowed."""
 
 
+def _is_number(x) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, bool)
+
+
 def _vec(name: str, value, dim: int) -> tuple[float, ...]:
     try:
+        if isinstance(value, (str, bytes)) or not all(_is_number(x) for x in value):
+            raise TypeError
         v = tuple(float(x) for x in value)
-    except TypeError as e:
-        raise SceneError(f"{name} must be a sequence of {dim} numbers, got {value!r}") from e
+    except (TypeError, OverflowError) as e:
+        raise SceneError(f"{name} must be a sequence of {dim} finite numbers, "
+                         f"got {value!r:.200}") from e
     if len(v) != dim:
         raise SceneError(f"{name} must have {dim} components for a {dim}D scene, got {len(v)}")
     if not all(math.isfinite(x) for x in v):
@@ -44,9 +53,11 @@ def _vec(name: str, value, dim: int) -> tuple[float, ...]:
 
 def _positive(name: str, value, allow_zero: bool = False) -> float:
     try:
+        if not _is_number(value):
+            raise TypeError
         x = float(value)
-    except (TypeError, ValueError) as e:
-        raise SceneError(f"{name} must be a number, got {value!r}") from e
+    except (TypeError, OverflowError) as e:
+        raise SceneError(f"{name} must be a finite number, got {value!r:.200}") from e
     if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
         allowed = ">= 0" if allow_zero else "> 0"
         raise SceneError(f"{name} must be finite and {allowed}, got {value!r}")
@@ -136,7 +147,8 @@ class Scene:
     name: str = "scene"
 
     def __post_init__(self) -> None:
-        if self.dim not in (2, 3):
+        if not isinstance(self.dim, numbers.Integral) or isinstance(self.dim, bool) \
+                or self.dim not in (2, 3):
             raise SceneError(f"Scene.dim must be 2 or 3, got {self.dim!r}")
         self.dx = _positive("Scene.dx", self.dx)
         self.h_factor = _positive("Scene.h_factor", self.h_factor)
@@ -178,6 +190,9 @@ class Scene:
         elif isinstance(block, dict):
             block = FluidBlock(**block)
         lo, hi = self._box("FluidBlock", block.lo, block.hi)
+        if not isinstance(block.hydrostatic, bool):
+            raise SceneError(f"FluidBlock.hydrostatic must be true or false, "
+                             f"got {block.hydrostatic!r}")
         if min(h - l for l, h in zip(lo, hi, strict=True)) < self.dx:
             raise SceneError(f"FluidBlock {lo}..{hi} is thinner than dx = {self.dx}")
         self.blocks.append(dataclasses.replace(block, lo=lo, hi=hi))
@@ -193,12 +208,15 @@ class Scene:
         lo, hi = self._box("BoxTank", tank.lo, tank.hi)
         opened = tuple(self._side(s) for s in tank.open)
         layers = tank.layers
-        if layers is not None and (not isinstance(layers, int) or not 1 <= layers <= 10):
+        if layers is not None and (not isinstance(layers, int) or isinstance(layers, bool)
+                                   or not 1 <= layers <= 10):
             raise SceneError(f"BoxTank.layers must be an integer 1 .. 10, got {layers!r}")
         self.tanks.append(BoxTank(lo, hi, opened, layers))
         return self
 
     def _side(self, s: str) -> str:
+        if not isinstance(s, str):
+            raise SceneError(f"a tank side must be a string such as 'top', got {s!r:.100}")
         up = "xyz"[self.dim - 1]
         s = SIDE_ALIASES.get(s, s)
         s = s.replace("-up", f"{up}-").replace("+up", f"{up}+")
@@ -280,11 +298,13 @@ class Scene:
 
     @classmethod
     def from_dict(cls, d: dict) -> Scene:
-        """Inverse of ``to_dict``."""
-        d = dict(d)
-        d["fluid"] = Fluid(**d.get("fluid", {}))
-        d["blocks"] = [FluidBlock(**b) for b in d.get("blocks", [])]
-        d["tanks"] = [BoxTank(**t) for t in d.get("tanks", [])]
+        """Inverse of ``to_dict``. Unknown keys raise SceneError (nothing is ignored)."""
+        d = dict(_known_keys("Scene", d, cls))
+        d["fluid"] = Fluid(**_known_keys("Scene.fluid", d.get("fluid", {}), Fluid))
+        d["blocks"] = [FluidBlock(**_known_keys(f"Scene.blocks[{i}]", b, FluidBlock))
+                       for i, b in enumerate(d.get("blocks", []))]
+        d["tanks"] = [BoxTank(**_known_keys(f"Scene.tanks[{i}]", t, BoxTank))
+                      for i, t in enumerate(d.get("tanks", []))]
         return cls(**d)
 
     # -- particles -------------------------------------------------------------------
@@ -332,11 +352,29 @@ class Scene:
         return BuiltScene(self, fpos, frho, frho * dx**dim, bpos, bvol, c0, lo, hi)
 
 
+def _known_keys(name: str, d, cls) -> dict:
+    """``d`` if it is a dict holding only ``cls``'s fields and all its required ones."""
+    if not isinstance(d, dict):
+        raise SceneError(f"{name} must be a table (dict), got {type(d).__name__}")
+    names = [f.name for f in dataclasses.fields(cls) if f.init]
+    for k in d:
+        if k not in names:
+            close = difflib.get_close_matches(str(k), names, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise SceneError(f"{name} has no key {k!r:.100}{hint}; allowed: {', '.join(names)}")
+    required = [f.name for f in dataclasses.fields(cls) if f.init
+                and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+    missing = [k for k in required if k not in d]
+    if missing:
+        raise SceneError(f"{name} lacks {', '.join(missing)}")
+    return d
+
+
 def _check_overlap(scene: Scene) -> None:
     """Each fluid block must lie inside a tank's inner box or clear of its walls."""
     eps = 1e-9 * scene.dx
-    for b in scene.blocks:
-        for t in scene.tanks:
+    for i, b in enumerate(scene.blocks):
+        for j, t in enumerate(scene.tanks):
             layers = (t.layers or scene.default_layers()) * scene.dx
             inside = all(b.lo[a] >= t.lo[a] - eps and b.hi[a] <= t.hi[a] + eps
                          for a in range(scene.dim))
@@ -344,7 +382,8 @@ def _check_overlap(scene: Scene) -> None:
                         for a in range(scene.dim))
             if not (inside or clear):
                 raise SceneError(
-                    f"fluid block {b.lo}..{b.hi} overlaps the walls of tank {t.lo}..{t.hi}; "
+                    f"fluid block blocks[{i}] {b.lo}..{b.hi} overlaps the walls of tank "
+                    f"tanks[{j}] {t.lo}..{t.hi}; "
                     "keep fluid blocks inside the tank's inner faces"
                 )
 
