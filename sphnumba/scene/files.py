@@ -72,6 +72,13 @@ from .run_settings import RunSettings
 from .scene import SIDE_ALIASES, SIDES, Scene, SceneError, _check_overlap
 from .toml_write import dumps_toml
 
+__all__ = [
+    "FORMAT", "Limits", "DEFAULT_LIMITS", "RunSettings", "SceneFile", "SceneFileError",
+    "SceneFeatureUnsupported", "load_scene_file", "loads_scene", "save_scene_file",
+    "dumps_scene", "scene_file_data", "parse_text", "is_scene_file", "scene_format",
+    "estimate_particles", "check_scene_size",
+]
+
 FORMAT = "sphnumba-scene-1"
 SUFFIXES = {".toml": "toml", ".json": "json"}
 
@@ -382,7 +389,7 @@ def check_scene_size(scene: Scene, run: RunSettings, limits: Limits = DEFAULT_LI
     if not math.isfinite(ncell) or ncell > limits.max_cells:
         field_ = "domain" if scene.domain is not None else "dx"
         raise SceneFileError(field_, scene.domain if scene.domain is not None else scene.dx,
-                             f"the neighbour grid over the domain {tuple(lo)}..{tuple(hi)} "
+                             f"the neighbour grid over the domain {lo.tolist()}..{hi.tolist()} "
                              f"would need about {ncell:.3g} cells, over the limit of "
                              f"{limits.max_cells}; shrink the domain or increase dx")
 

@@ -342,8 +342,9 @@ class Scene:
             if outside.any():
                 k = int(np.argmax(outside))
                 raise SceneError(
-                    f"{int(outside.sum())} {what} particles lie outside the domain {tuple(lo)}.."
-                    f"{tuple(hi)} (first at {tuple(p[:, k])}); enlarge Scene.domain"
+                    f"{int(outside.sum())} {what} particles lie outside the domain "
+                    f"{lo.tolist()}..{hi.tolist()} (first at {p[:, k].tolist()}); "
+                    "enlarge Scene.domain"
                 )
         _check_overlap(self)
         # Tank walls continue the fluid lattice and fill the kernel support, so each wall
