@@ -116,6 +116,13 @@ def test_example_files_load_and_build():
         assert sf.scene.build().n_fluid > 0
 
 
+def test_readme_example_is_the_example_file():
+    block = (ROOT / "README.md").read_text().split("```toml\n", 1)[1].split("```", 1)[0]
+    readme = loads_scene(block)
+    example = load_scene_file(ROOT / "examples" / "double_dam_break_2d.toml")
+    assert readme.scene == example.scene and readme.run == example.run
+
+
 # -- errors name the field, its value and what is allowed --------------------------------
 def base_data():
     scene = s.make_case("dam-break-2d", dx=0.05)

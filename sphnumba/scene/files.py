@@ -26,7 +26,10 @@ last axis up)::
     [run.output] path (relative to this file), format ("hdf5"), every [s]
     [run.solver_options]  keyword options of the solver's constructor
 
-Unknown keys are errors (with the closest valid key suggested). Every error is a
+Unknown keys are errors (with the closest valid key suggested); a JSON null counts as
+an absent key. Beyond the rules of each field, lengths, speeds, densities and gravity
+are bounded (``MAX_COORDINATE`` etc. below) so that derived constants cannot overflow.
+Every error is a
 ``SceneFileError`` (a ``SceneError``) whose message names the file, the field's dotted
 path (``tanks[1].hi``), its value and what is allowed. Sizes are bounded before anything
 is built (``Limits``): the file's size, array lengths, string lengths, the particle count
