@@ -257,6 +257,14 @@ def test_json_duplicate_keys_and_overlapping_blocks_are_errors():
         loads_scene(toml_text(data))
 
 
+def test_a_top_level_key_below_a_table_gets_a_toml_hint():
+    text = dumps_scene(s.make_case("dam-break-2d", dx=0.05)).replace("\n[run]\n",
+                                                                      "\nc0 = 40.0\n[run]\n")
+    with pytest.raises(SceneFileError, match=r"tanks\[0\].c0 = 40.0: unknown key .* go before "
+                                             r"the first \[table\] header"):
+        loads_scene(text)
+
+
 def test_scene_from_dict_rejects_unknown_keys():
     d = s.make_case("dam-break-2d", dx=0.05).to_dict()
     d["tanks"][0]["hii"] = d["tanks"][0]["hi"]
@@ -280,6 +288,18 @@ def test_a_tiny_dx_is_refused_before_anything_is_built(monkeypatch):
     small = Limits(max_particles=1000)
     with pytest.raises(SceneFileError, match="over the limit of 1000"):
         loads_scene(dumps_scene(data), limits=small)
+
+
+def write_mesh(path):
+    """A valid ASCII STL: a tetrahedron of 0.1 m edges."""
+    v = [(0, 0, 0), (0.1, 0, 0), (0, 0.1, 0), (0, 0, 0.1)]
+    faces = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
+    lines = ["solid tet"]
+    for f in faces:
+        lines += ["facet normal 0 0 0", "outer loop"]
+        lines += [f"vertex {v[k][0]} {v[k][1]} {v[k][2]}" for k in f]
+        lines += ["endloop", "endfacet"]
+    path.write_text("\n".join(lines + ["endsolid tet", ""]))
 
 
 # -- solids, vortex, emitters: the schema is settled, the Scene may not hold them yet --------
@@ -310,7 +330,7 @@ FEATURE_ERRORS = [
 @pytest.mark.parametrize("feature,path,value,field,rule", FEATURE_ERRORS,
                          ids=[e[3] + ":" + e[4] for e in FEATURE_ERRORS])
 def test_feature_tables_are_validated(feature, path, value, field, rule, tmp_path):
-    (tmp_path / "box.stl").write_text("solid box\nendsolid box\n")
+    write_mesh(tmp_path / "box.stl")
     data = {**base_data(), feature: copy.deepcopy(FEATURES[feature])}
     setp(data, path, value)
     with pytest.raises(SceneFileError) as e:
@@ -321,13 +341,40 @@ def test_feature_tables_are_validated(feature, path, value, field, rule, tmp_pat
 
 @pytest.mark.parametrize("feature", list(FEATURES))
 def test_valid_feature_tables_need_a_scene_that_holds_them(feature, tmp_path):
-    (tmp_path / "box.stl").write_text("solid box\nendsolid box\n")
+    write_mesh(tmp_path / "box.stl")
     data = {**base_data(), feature: FEATURES[feature]}
     method = {"solids": "add_solid", "vortex": "set_vortex", "emitters": "add_emitter"}[feature]
     if hasattr(s.Scene, method):
         pytest.skip(f"this Scene has {method}; the loader hands the table to it")
     with pytest.raises(SceneFeatureUnsupported, match=rf"{feature} = .*Scene.{method}"):
         loads_scene(toml_text(data), base_dir=tmp_path)
+
+
+def test_feature_tables_map_onto_the_scene_methods(tmp_path, monkeypatch):
+    write_mesh(tmp_path / "box.stl")
+    calls = []
+    monkeypatch.setattr(s.Scene, "add_solid", lambda self, mesh, **kw: calls.append(
+        ("add_solid", mesh, kw)), raising=False)
+    monkeypatch.setattr(s.Scene, "set_vortex", lambda self, **kw: calls.append(
+        ("set_vortex", kw)), raising=False)
+    monkeypatch.setattr(s.Scene, "add_emitter", lambda self, **kw: calls.append(
+        ("add_emitter", kw)), raising=False)
+    loads_scene(toml_text({**base_data(), **FEATURES}), base_dir=tmp_path)
+    assert calls == [
+        ("add_solid", str(tmp_path / "box.stl"), dict(translate=(0.1, 0.2), scale=2.0,
+                                                      rotate=(0.0, 0.0, 30.0), name="box")),
+        ("set_vortex", dict(centre=(1.0, 0.5), strength=-2.0, radius=0.3, enabled=True)),
+        ("add_emitter", dict(position=(2.0, 1.0), direction=(-1.0, 0.0), speed=1.5,
+                             rate=pytest.approx(0.15, rel=1e-15), size=0.1)),
+    ]
+
+    def unreadable(self, mesh, **kw):
+        raise RuntimeError("not an STL")
+
+    monkeypatch.setattr(s.Scene, "add_solid", unreadable)
+    with pytest.raises(SceneFileError, match=r'solids\[0\].mesh = "box.stl": .*box.stl '
+                                             r'cannot be read as a mesh \(RuntimeError: not'):
+        loads_scene(toml_text({**base_data(), "solids": FEATURES["solids"]}), base_dir=tmp_path)
 
 
 def test_emitter_derives_the_third_of_speed_rate_and_size():
@@ -344,7 +391,7 @@ def test_emitter_derives_the_third_of_speed_rate_and_size():
 def test_solids_of_a_scene_are_written_relative_to_the_file(tmp_path):
     (tmp_path / "meshes").mkdir()
     mesh = tmp_path / "meshes" / "box.stl"
-    mesh.write_text("solid box\nendsolid box\n")
+    write_mesh(mesh)
     scene = s.make_case("dam-break-2d", dx=0.05)
     scene.solids = [SimpleNamespace(mesh=str(mesh), translate=(0.1, 0.2), scale=2.0,
                                     rotate=(0.0, 0.0, 30.0), name="box")]
@@ -482,7 +529,7 @@ def alarm():
 
 
 def test_fuzzed_files_parse_or_raise_a_clean_scene_error(tmp_path, monkeypatch, alarm):
-    (tmp_path / "box.stl").write_text("solid box\nendsolid box\n")
+    write_mesh(tmp_path / "box.stl")
     monkeypatch.chdir(tmp_path)
     rng = random.Random(20240611)
     outcomes = {"loaded": 0, "built": 0, "rejected": 0}

@@ -178,7 +178,7 @@ def _solids(t: Table, dim: int, base: Path, limits: Limits) -> list[dict]:
         if not where.is_file():
             raise SceneFileError(s.at("mesh"), mesh, f"no such mesh file {where}")
         out.append(dict(
-            mesh=str(where),
+            mesh=str(where), mesh_as_given=mesh,
             translate=vector(s.at("translate"), s.get("translate", [0.0] * dim), dim,
                              " [m]", bound=MAX_COORDINATE),
             scale=real(s.at("scale"), s.get("scale", 1.0), 0.0, MAX_COORDINATE, lo_open=True),
@@ -320,8 +320,8 @@ def _scene_from_data(data, base: Path, limits: Limits) -> SceneFile:
                                                 "table with lo and hi [m]")
     run = _run_settings(t)
     scene = Scene.from_dict(d)
+    check_scene_size(scene, run, limits)  # before solids are sampled
     _attach(scene, solids, vortex, emitters)
-    check_scene_size(scene, run, limits)
     return SceneFile(scene, run, None, solids, vortex, emitters)
 
 
@@ -334,9 +334,16 @@ def _attach(scene: Scene, solids: list[dict], vortex: dict | None, emitters: lis
         if value and not hasattr(scene, method):
             raise SceneFeatureUnsupported(key, value, f"{need} (Scene.{method}); this version "
                                           f"cannot build it: remove the {key} table(s)")
-    for s in solids:
-        scene.add_solid(s["mesh"], translate=s["translate"], scale=s["scale"],
-                        rotate=s["rotate"], name=s["name"])
+    for i, s in enumerate(solids):
+        try:
+            scene.add_solid(s["mesh"], translate=s["translate"], scale=s["scale"],
+                            rotate=s["rotate"], name=s["name"])
+        except SceneError as e:
+            raise SceneFileError(f"solids[{i}]", s, str(e)) from None
+        except Exception as e:  # noqa: BLE001 - mesh readers raise their own error types
+            raise SceneFileError(f"solids[{i}].mesh", s["mesh_as_given"], f"{s['mesh']} cannot "
+                                 f"be read as a mesh ({type(e).__name__}: {str(e)[:200]})") \
+                from None
     if vortex:
         scene.set_vortex(**vortex)
     for e in emitters:
@@ -458,6 +465,11 @@ def loads_scene(raw: str | bytes, fmt: str = "toml", base_dir: str | os.PathLike
             _override(data, overrides)
         return _scene_from_data(data, Path(base_dir), limits)
     except SceneFileError as e:
+        last = (e.field or "").rsplit(".", 1)[-1]
+        if fmt == "toml" and e.problem.startswith("unknown key") and "." in (e.field or "") \
+                and last in _TOP_KEYS:
+            e = SceneFileError(e.field, e.value, e.problem + f"; in TOML, top-level keys such "
+                               f"as {last} go before the first [table] header")
         raise e.in_file(source) if source else e from None
     except SceneError as e:  # a check of Scene itself (e.g. blocks overlapping tank walls)
         raise SceneFileError(None, MISSING, str(e), source) from None
