@@ -13,6 +13,7 @@ from .io.pysph import PySPHWriter, scene_from_pysph
 from .io.vtk import VTKWriter
 from .scene import BoxTank, Fluid, FluidBlock, ParticleScene, Scene, SceneError
 from .scene.cases import CASES, make_case
+from .scene.files import RunSettings, SceneFileError, load_scene_file, save_scene_file
 from .simulation import Simulation, SimulationError
 
 __version__ = "0.1.0"
@@ -21,5 +22,6 @@ __all__ = [
     "Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError", "ParticleScene",
     "Simulation", "SimulationError", "HDF5Writer", "Results", "load",
     "VTKWriter", "PySPHWriter", "scene_from_pysph",
-    "CASES", "make_case", "__version__",
+    "CASES", "make_case", "load_scene_file", "save_scene_file", "RunSettings",
+    "SceneFileError", "__version__",
 ]
