@@ -1,4 +1,4 @@
-"""The ``sphnumba`` command line: ``cases``, ``run``, ``bench``."""
+"""The ``sphnumba`` command line: ``cases``, ``run``, ``bench``, ``render``, ``view``."""
 
 from __future__ import annotations
 
@@ -69,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_run)
     sub.add_parser("bench", help="speed tables: sphnumba bench --help")
+    from .render import add_subcommands
+
+    add_subcommands(sub)
     return p
 
 
