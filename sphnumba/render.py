@@ -118,6 +118,12 @@ def _check_size(size: Sequence[int]) -> tuple[int, int]:
     return int(size[0]), int(size[1])
 
 
+def _check_style(style: str) -> str:
+    if style not in STYLES:
+        raise ValueError(f"unknown --style {style!r}; choose one of {', '.join(STYLES)}")
+    return style
+
+
 def _check_clim(clim: Sequence[float] | None) -> tuple[float, float] | None:
     if clim is None:
         return None
@@ -256,16 +262,18 @@ def view_direction_3d() -> np.ndarray:
     return np.array([np.cos(el) * np.sin(az), -np.cos(el) * np.cos(az), np.sin(el)])
 
 
-def fixed_camera(bounds: np.ndarray, dim: int, size: tuple[int, int]) -> Camera:
+def fixed_camera(bounds: np.ndarray, dim: int, size: tuple[int, int],
+                 bottom: float = 0.0) -> Camera:
     """The camera that shows the box ``bounds`` (from ``scene_bounds``) whole in an image of
-    ``size`` = (width, height) pixels, left of a strip kept for the colour bar."""
+    ``size`` = (width, height) pixels, left of a strip kept for the colour bar and above a
+    strip of ``bottom`` (a fraction of the height) kept free, for a slider."""
     lo, hi = np.asarray(bounds[0], float), np.asarray(bounds[1], float)
     centre = 0.5 * (lo + hi)
     aspect = size[0] / size[1]
     # room left for the box, as half-extents in normalised device coordinates (-1 .. 1)
     half_x = 1.0 - _BAR_STRIP - 2 * _MARGIN
-    half_y = 1.0 - 2 * _MARGIN
-    shift = (_BAR_STRIP, 0.0)  # the box centre lands at x = -_BAR_STRIP
+    half_y = 1.0 - 2 * _MARGIN - bottom
+    shift = (_BAR_STRIP, -bottom)  # where the box centre lands, negated
     extent = np.maximum(hi - lo, 1e-9)
     if dim == 2:
         scale = max(extent[1] / 2 / half_y, extent[0] / 2 / (aspect * half_x))
@@ -410,23 +418,27 @@ def _text_size(height: int) -> int:
 
 class FramePainter:
     """One pyvista plotter showing frames of a results file under a fixed camera and colour
-    range; ``show(k)`` puts frame ``k`` on it. Built by ``render`` and ``view``."""
+    range; ``show(k)`` puts frame ``k`` on it. Built by ``render`` and ``view``.
+
+    frames: the frame indices that the camera and colour range are fixed over; other
+    arguments as in ``render``; off_screen: no window; bottom: fraction of the height kept
+    free below the scene (for the viewer's slider).
+    """
 
     def __init__(self, results: Results, frames: Sequence[int], *, color: str = "speed",
                  walls: bool = True, clim: Sequence[float] | None = None,
                  size: Sequence[int] = (1280, 720), style: str = "spheres",
-                 off_screen: bool = True):
+                 off_screen: bool = True, bottom: float = 0.0):
         import pyvista as pv
 
         self.results = results
         self.color = check_color(color, results.dim)
         self.size = _check_size(size)
-        if style not in STYLES:
-            raise ValueError(f"unknown --style {style!r}; choose one of {', '.join(STYLES)}")
-        self.style = style
+        self.style = _check_style(style)
         self.frames = list(frames)
         self.clim = _check_clim(clim) or color_range(results, self.color, self.frames)
-        self.camera = fixed_camera(scene_bounds(results, self.frames), results.dim, self.size)
+        self.camera = fixed_camera(scene_bounds(results, self.frames), results.dim, self.size,
+                                   bottom)
         self.dx = float(results.scene_dict["dx"])
         self.name = results.scene_dict.get("name") or results.path.stem
         if off_screen:
@@ -523,6 +535,7 @@ def render(path: str | os.PathLike, out: str | os.PathLike, *, color: str = "spe
     check_color(color, results.dim)
     size = _check_size(size)
     clim = _check_clim(clim)
+    _check_style(style)
     picked = select_frames(len(results), frames, every)
     out = Path(out)
     kind = _output_kind(out)
@@ -597,7 +610,7 @@ def view(path: str | os.PathLike, *, color: str = "speed", walls: bool = True,
                            "WAYLAND_DISPLAY is set); draw pictures without one with "
                            "sphnumba render FILE --out FOLDER/ (or --out movie.mp4)")
     painter = FramePainter(results, picked, color=color, walls=walls, clim=clim, size=size,
-                           style=style, off_screen=False)
+                           style=style, off_screen=False, bottom=0.1 if len(picked) > 1 else 0)
     painter.show(picked[0])
 
     def on_slider(value: float) -> None:
@@ -624,7 +637,8 @@ def _common_arguments(p: argparse.ArgumentParser) -> None:
                    help="colour range in the field's unit (default: fixed from the run)")
     p.add_argument("--every", type=int, default=1, help="draw every k-th selected frame")
     p.add_argument("--frames", default=None, metavar="A:B",
-                   help="frame indices A to B-1 (Python slice; a single k also works)")
+                   help="frame indices A to B-1 (a Python slice; a single K also works; "
+                   "negative counts from the end: write --frames=-1)")
     p.add_argument("--size", nargs=2, type=int, default=(1280, 720), metavar=("W", "H"),
                    help="picture size in pixels")
     p.add_argument("--style", default="spheres", choices=list(STYLES),
