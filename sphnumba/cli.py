@@ -1,4 +1,5 @@
-"""The ``sphnumba`` command line: ``cases``, ``run``, ``export``, ``bench``."""
+"""The ``sphnumba`` command line: ``cases``, ``run``, ``export``, ``bench``, ``render``,
+``view``."""
 
 from __future__ import annotations
 
@@ -158,6 +159,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--overwrite", action="store_true", help="replace an existing output")
     e.set_defaults(func=_cmd_export)
     sub.add_parser("bench", help="speed tables: sphnumba bench --help")
+    from .render import add_subcommands
+
+    add_subcommands(sub)
     return p
 
 

@@ -211,7 +211,7 @@ ERRORS = [
     (("run", "reorder_every"), -1, "run.reorder_every", ">= 0"),
     (("run", "solver_options"), {"tolerance": 0.01}, "run.solver_options.tolerance",
      "takes: no options"),
-    (("run", "output", "format"), "vtk", "run.output.format", "'hdf5'"),
+    (("run", "output", "format"), "xdmf", "run.output.format", "'hdf5'"),
     (("run", "output", "every"), 0.0, "run.output.every", "> 0"),
     (("name",), "x" * 5000, "name", "at most 1000"),
     (("format",), "sphnumba-scene-9", "format", "sphnumba-scene-1"),
