@@ -15,18 +15,21 @@ what=${1:-all}
 # no registry there: build with the setuptools already installed
 python -m pip install --no-deps --no-build-isolation -q -e . 2>&1 | tail -1
 if [ "$what" = tests ] || [ "$what" = all ]; then
-  timeout 200 python -m pytest -q -m "cuda or gpu" tests/test_cuda_backend.py -rA 2>&1 \
+  timeout 170 python -m pytest -q -m "cuda or gpu" tests/test_cuda_backend.py -rA 2>&1 \
     | tee "$OUT/gpu_tests.txt" | tail -25
 fi
 if [ "$what" = bench ] || [ "$what" = all ]; then
-  timeout 200 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e4 1e5 1e6 4e6 16e6 \
+  timeout 150 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e4 1e5 1e6 4e6 16e6 \
     --backend cuda --steps 20 --json "$OUT/bench_dam_cuda.json" 2>&1 | tee "$OUT/bench_dam.txt" | tail -8
-  timeout 90 python -m sphnumba.cli bench --case hydrostatic-tank-3d --sizes 1e5 1e6 4e6 \
+  timeout 120 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e6 1e5 \
+    --solver wcsph pcisph iisph --warmup 0.05 --backend cuda --steps 10 \
+    --json "$OUT/bench_solvers_cuda.json" 2>&1 | tee "$OUT/bench_solvers.txt" | tail -8
+  timeout 60 python -m sphnumba.cli bench --case hydrostatic-tank-3d --sizes 1e5 1e6 4e6 \
     --backend cuda --steps 20 --json "$OUT/bench_tank_cuda.json" 2>&1 | tee "$OUT/bench_tank.txt" | tail -6
-  timeout 60 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e5 1e6 --dtype float64 \
+  timeout 45 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e5 1e6 --dtype float64 \
     --backend cuda --steps 20 --json "$OUT/bench_dam_cuda_f64.json" 2>&1 | tee "$OUT/bench_f64.txt" | tail -5
 fi
 if [ "$what" = cpu ] || [ "$what" = all ]; then
-  timeout 90 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e5 --backend cpu \
+  timeout 45 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e5 --backend cpu \
     --steps 5 --json "$OUT/bench_dam_cpu.json" 2>&1 | tee "$OUT/bench_cpu.txt" | tail -5
 fi

@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 PHASES = ("keys", "sort", "reorder", "link", "neighbours", "density", "wall_pressure", "forces",
-          "integrate")
+          "pressure", "integrate")
 
 
 def dx_for(case: str, n_target: float) -> float:
@@ -76,8 +76,11 @@ def _device_memory(be) -> int | None:
 
 def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str = "zsort",
               dtype=None, steps: int = 20, solver: str = "wcsph", h_factor: float | None = None,
-              shuffle: bool = False, **sim_kw) -> dict:
-    """Time one configuration; returns a row of the speed table."""
+              shuffle: bool = False, warmup: float = 0.0, **sim_kw) -> dict:
+    """Time one configuration; returns a row of the speed table.
+
+    warmup: simulated seconds run before timing (so that iterative solvers are timed in
+    motion, not at rest)."""
     from .backends import get_backend
     from .scene.cases import make_case
     from .simulation import Simulation
@@ -101,12 +104,16 @@ def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str 
     sim.step()
     be.synchronize()
     first = time.perf_counter() - t0
+    if warmup > 0:
+        sim.run(sim.t + warmup)
     # whole steps, no extra synchronisation beyond the step's own statistics read
-    walls = []
+    walls, dts, its = [], [], []
     for _ in range(steps):
         t0 = time.perf_counter()
-        sim.step()
+        d = sim.step()
         walls.append(time.perf_counter() - t0)
+        dts.append(d["dt"])
+        its.append(d.get("iterations", 0))
     be.synchronize()
     timer = PhaseTimer(be)
     sim.phase_timer = timer
@@ -125,6 +132,11 @@ def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str 
         "neighbours": neighbours,
         "dtype": np.dtype(sim.dtype).name, "n_fluid": n, "n_wall": sim.n_wall,
         "ms_per_step": ms, "updates_per_s": n / (ms * 1e-3), "steps_per_s": 1e3 / ms,
+        "t_start": sim.t - sum(dts), "iterations": float(np.median(its)),
+        "dt": float(np.median(dts)),
+        "ms_per_sim_s": 1e3 * float(np.sum(walls)) / float(np.sum(dts)),
+        "ms_per_iteration": (phases.get("pressure", 0.0) / float(np.median(its))
+                             if np.median(its) > 0 else None),
         "sort_share": sort_ms / max(sum(phases.values()), 1e-12),
         "first_step_s": first, "setup_s": setup,
         "bytes_per_particle": (None if mem0 is None or mem1 is None
@@ -159,10 +171,11 @@ def machine() -> dict:
 
 def table(rows: list[dict]) -> str:
     """Markdown table of benchmark rows."""
-    cols = ["case", "backend", "neighbours", "dtype", "h_over_dx", "reorder_every", "shuffled",
-            "n_fluid", "n_wall", "ms_per_step", "updates_per_s",
+    cols = ["case", "solver", "backend", "neighbours", "dtype", "h_over_dx", "reorder_every",
+            "shuffled", "n_fluid", "n_wall", "ms_per_step", "updates_per_s", "iterations", "dt",
+            "ms_per_sim_s", "ms_per_iteration",
             "ms_keys", "ms_sort", "ms_reorder", "ms_link", "ms_density", "ms_wall_pressure",
-            "ms_forces", "ms_integrate", "sort_share", "first_step_s", "setup_s",
+            "ms_forces", "ms_pressure", "ms_integrate", "sort_share", "first_step_s", "setup_s",
             "bytes_per_particle",
             "bytes_per_fluid_particle"]
     head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
@@ -181,6 +194,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--case", default="dam-break-3d")
     p.add_argument("--sizes", type=float, nargs="+", default=[3.2e4])
     p.add_argument("--backend", nargs="+", default=["cpu"])
+    p.add_argument("--solver", nargs="+", default=["wcsph"])
+    p.add_argument("--warmup", type=float, default=0.0,
+                   help="simulated seconds to run before timing (default 0)")
     p.add_argument("--neighbours", nargs="+", default=["zsort"])
     p.add_argument("--dtype", default=None)
     p.add_argument("--steps", type=int, default=20)
@@ -194,9 +210,11 @@ def main(argv: list[str] | None = None) -> int:
     for n in a.sizes:
         for be in a.backend:
             for nb in a.neighbours:
-                rows.append(bench_one(a.case, n, be, nb, a.dtype, a.steps, h_factor=a.h_factor,
-                                      shuffle=a.shuffle, reorder_every=a.reorder_every))
-                print(table(rows[-1:]).splitlines()[-1], flush=True)
+                for solver in a.solver:
+                    rows.append(bench_one(a.case, n, be, nb, a.dtype, a.steps, solver=solver,
+                                          h_factor=a.h_factor, shuffle=a.shuffle,
+                                          warmup=a.warmup, reorder_every=a.reorder_every))
+                    print(table(rows[-1:]).splitlines()[-1], flush=True)
     print(json.dumps(machine()))
     print(table(rows))
     if a.csv:

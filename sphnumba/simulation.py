@@ -98,7 +98,7 @@ class Simulation:
         self.lattice_normalise = lattice_normalise
         self.options = dict(skin=skin, rebuild_every=rebuild_every, reorder_every=reorder_every)
 
-        built = scene.build()
+        built = scene.build(compressible=cls.acoustic_cfl)
         self.built = built
         self.dim = scene.dim
         self.c0 = built.c0

@@ -121,3 +121,46 @@ def test_hydrostatic_tank_bottom_pressure_cpu_equals_gpu():
     cpu = run_hydrostatic(2, dx=0.025, backend="cpu", dtype="float32")
     gpu = run_hydrostatic(2, dx=0.025, backend="cuda", dtype="float32")
     assert abs(gpu["p_bottom"] / cpu["p_bottom"] - 1) < 0.005
+
+
+@pytest.mark.parametrize("dtype", ["float32", "float64"])
+@pytest.mark.parametrize("solver", ["pcisph", "iisph"])
+def test_implicit_solver_step_equals_cpu(solver, dtype):
+    sc = s.make_case("dam-break-2d", dx=0.1 if SIM else 0.01)
+    # a fixed number of iterations, so both backends do the same work
+    opts = {"min_iterations": 8, "max_iterations": 8}
+    a = s.Simulation(sc, solver=solver, backend="cpu", dtype=dtype, solver_options=opts)
+    b = s.Simulation(sc, solver=solver, backend="cuda", dtype=dtype, solver_options=opts)
+    dt = a.dt
+    da, db = a.step(), b.step()
+    assert da["iterations"] == db["iterations"] == 8
+    fa, fb = a.fields(), b.fields()
+
+    def rel(k):
+        return np.abs(fa[k] - fb[k]).max() / np.abs(fa[k]).max()
+
+    if dtype == "float64":
+        for k in ("pos", "vel", "p"):
+            assert rel(k) < 1e-9, k
+        assert db["error"] == pytest.approx(da["error"], rel=1e-9, abs=1e-15)
+        return
+    assert rel("pos") <= 1e-5
+    # float32 rounding of the pressures (eps p_max per iteration, 8 iterations) over the
+    # kernel support gives accelerations differing by ~ 8 eps p_max / (rho0 h); 10x allowed
+    eps = np.finfo(np.float32).eps
+    bound = 10 * 8 * eps * np.abs(fa["p"]).max() / (sc.fluid.rho0 * sc.h) * dt
+    dv = np.abs(fa["vel"] - fb["vel"]).max()
+    assert dv <= bound + 1e-5 * np.abs(fa["vel"]).max(), (dv, bound)
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("solver", ["pcisph", "iisph"])
+def test_implicit_hydrostatic_tank_on_the_gpu(solver):
+    from validation.hydrostatic import run_hydrostatic
+
+    r = run_hydrostatic(2, dx=0.025, t_end=2.0, window=0.5, solver=solver, backend="cuda")
+    assert abs(r["p_bottom"] / r["p_bottom_ref"] - 1) < 0.01, r
+    if solver == "iisph":
+        assert r["density_err_mean"] <= 1e-3, r
+    else:
+        assert r["density_err_max"] <= 1e-2, r

@@ -122,7 +122,7 @@ class ParticleScene(Scene):
         base = {f.name: getattr(self, f.name) for f in dataclasses.fields(Scene)}
         return Scene(**base).to_dict()
 
-    def build(self) -> BuiltScene:
+    def build(self, compressible: bool = True) -> BuiltScene:
         """The held particles (host float64) and derived constants, checked to be runnable."""
         c0 = self.speed_of_sound()
         lo, hi = self.domain_box()

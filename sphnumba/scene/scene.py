@@ -308,8 +308,13 @@ class Scene:
         return cls(**d)
 
     # -- particles -------------------------------------------------------------------
-    def build(self) -> BuiltScene:
-        """Sample the scene into particles (host numpy, float64) and check it is runnable."""
+    def build(self, compressible: bool = True) -> BuiltScene:
+        """Sample the scene into particles (host numpy, float64) and check it is runnable.
+
+        compressible=False (for the incompressible solvers) starts every block at rho0,
+        whatever its ``hydrostatic`` flag: an incompressible fluid at rest has uniform
+        density, and the Tait-compressed start would be a density error to remove.
+        """
         if not self.blocks:
             raise SceneError("the scene has no fluid: add a fluid block (Scene.add_block)")
         dx, dim = self.dx, self.dim
@@ -320,7 +325,7 @@ class Scene:
         pos, rho = [], []
         for b in self.blocks:
             pts = lattice_points(b.lo, b.hi, dx)
-            if b.hydrostatic and g > 0:
+            if b.hydrostatic and g > 0 and compressible:
                 depth = b.hi[up] - pts[up]
                 r = hydrostatic_density(rho0, c0, depth, g)
             else:
