@@ -126,14 +126,17 @@ def test_hydrostatic_tank_bottom_pressure_cpu_equals_gpu():
 @pytest.mark.parametrize("dtype", ["float32", "float64"])
 @pytest.mark.parametrize("solver", ["pcisph", "iisph"])
 def test_implicit_solver_step_equals_cpu(solver, dtype):
+    if SIM and dtype == "float32":
+        pytest.skip("the simulator runs the float64 parity (slow there); float32 on a GPU")
     sc = s.make_case("dam-break-2d", dx=0.1 if SIM else 0.01)
     # a fixed number of iterations, so both backends do the same work
-    opts = {"min_iterations": 8, "max_iterations": 8}
+    k = 3 if SIM else 8
+    opts = {"min_iterations": k, "max_iterations": k}
     a = s.Simulation(sc, solver=solver, backend="cpu", dtype=dtype, solver_options=opts)
     b = s.Simulation(sc, solver=solver, backend="cuda", dtype=dtype, solver_options=opts)
     dt = a.dt
     da, db = a.step(), b.step()
-    assert da["iterations"] == db["iterations"] == 8
+    assert da["iterations"] == db["iterations"] == k
     fa, fb = a.fields(), b.fields()
 
     def rel(k):
@@ -145,10 +148,10 @@ def test_implicit_solver_step_equals_cpu(solver, dtype):
         assert db["error"] == pytest.approx(da["error"], rel=1e-9, abs=1e-15)
         return
     assert rel("pos") <= 1e-5
-    # float32 rounding of the pressures (eps p_max per iteration, 8 iterations) over the
-    # kernel support gives accelerations differing by ~ 8 eps p_max / (rho0 h); 10x allowed
+    # float32 rounding of the pressures (eps p_max per iteration, k iterations) over the
+    # kernel support gives accelerations differing by ~ k eps p_max / (rho0 h); 10x allowed
     eps = np.finfo(np.float32).eps
-    bound = 10 * 8 * eps * np.abs(fa["p"]).max() / (sc.fluid.rho0 * sc.h) * dt
+    bound = 10 * k * eps * np.abs(fa["p"]).max() / (sc.fluid.rho0 * sc.h) * dt
     dv = np.abs(fa["vel"] - fb["vel"]).max()
     assert dv <= bound + 1e-5 * np.abs(fa["vel"]).max(), (dv, bound)
 
