@@ -167,3 +167,20 @@ def test_implicit_hydrostatic_tank_on_the_gpu(solver):
         assert r["density_err_mean"] <= 1e-3, r
     else:
         assert r["density_err_max"] <= 1e-2, r
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("solver", ["wcsph", "iisph"])
+def test_fifty_steps_equal_cpu_in_float64(solver):
+    # after the first launch every kernel goes through the cached-parameter fast path
+    # (sphnumba/cuda/fast_launch.py): fifty steps must still be the CPU's steps
+    sc = s.make_case("dam-break-2d", dx=0.02)
+    a = s.Simulation(sc, solver=solver, backend="cpu", dtype="float64")
+    b = s.Simulation(sc, solver=solver, backend="cuda", dtype="float64")
+    for _ in range(50):
+        b.dt = a.dt
+        a.step()
+        b.step()
+    fa, fb = a.fields(), b.fields()
+    for k in ("pos", "vel"):
+        assert np.abs(fa[k] - fb[k]).max() <= 1e-8 * np.abs(fa[k]).max(), k

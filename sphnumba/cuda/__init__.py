@@ -17,6 +17,7 @@ from numba import config, from_dtype
 from .._skeleton import body_arguments, skeleton_source
 from ..loops.traversal import particle_cell
 from ..physics.integrate import kick_drift
+from . import fast_launch
 from ._compat import import_numba_cuda
 
 cuda = import_numba_cuda()
@@ -69,21 +70,37 @@ def _unwrap(a):
 
 
 class _Launcher:
-    """Calls a one-thread-per-particle kernel as ``launch(n, *args)``."""
+    """Calls a one-thread-per-particle kernel as ``launch(n, *args)``; after the first
+    launch, through ``fast_launch.FastLaunch`` where it applies."""
 
     def __init__(self, kernel, name: str):
         self.kernel = kernel
         self.__name__ = name
         self._configured: dict[int, object] = {}
+        self._fast = None
+        self._try_fast = fast_launch.ENABLED and not SIMULATOR
 
     def __call__(self, n, *args):
         if n <= 0:
             return
         nb = _blocks(n)
+        if self._fast is not None:
+            try:
+                self._fast(nb, (n, *args))
+                return
+            except fast_launch.FastPathUnavailable:
+                self._fast = None
+                self._try_fast = False
         k = self._configured.get(nb)
         if k is None:
             k = self._configured[nb] = self.kernel[nb, TPB]
         k(n, *args)
+        if self._try_fast:
+            self._try_fast = False
+            try:
+                self._fast = fast_launch.FastLaunch(self.kernel, TPB)
+            except Exception:  # internals differ in this numba-cuda: keep the normal path
+                self._fast = None
 
 
 def kernel_function(body, name: str | None = None):

@@ -11,7 +11,9 @@ gives the non-pressure accelerations that PCISPH and IISPH start from, and
 ``pressure=True`` with nothing else their pressure accelerations.
 
 Wall pressure (``walls``): "adami" takes p_w/rho_w^2 from ``bpr2`` (extrapolated each
-step, Adami et al. 2012); "mirror" uses p_w = p_i, rho_w = rho_i (Band et al. 2018).
+step, Adami et al. 2012); "mirror" uses p_w = p_i, rho_w = rho_i (Band et al. 2018);
+"hydrostatic_mirror" adds the hydrostatic difference over the pair to the mirrored
+pressure (see ``physics.terms``), what the incompressible solvers use.
 """
 
 from __future__ import annotations
@@ -43,9 +45,12 @@ def make_forces_body(
     av_pair = terms["artificial_viscosity_pair"]
     lam_pair = terms["laminar_viscosity_pair"]
     bp_pair = terms["boundary_pressure_pair"]
+    hm_pair = terms["hydrostatic_mirror_pair"]
     adami = walls == "adami"
-    if walls not in ("adami", "mirror"):
-        raise ValueError(f"walls must be 'adami' or 'mirror', got {walls!r}")
+    hydro_mirror = walls == "hydrostatic_mirror"
+    if walls not in ("adami", "mirror", "hydrostatic_mirror"):
+        raise ValueError(f"walls must be 'adami', 'mirror' or 'hydrostatic_mirror', "
+                         f"got {walls!r}")
     mean = terms["mean"]
     (zero,) = typed(dtype, 0)
     three_d = dim == 3
@@ -119,6 +124,9 @@ def make_forces_body(
                         coef = zero
                         if pressure and adami:
                             coef += pressure_pair(pi_rho2, bpr2[j], bpsi[j])
+                        elif pressure and hydro_mirror:
+                            gdr = prm[P.GX] * dx + prm[P.GY] * dy + prm[P.GZ] * dz
+                            coef += hm_pair(p[i], rho_i, gdr, bpsi[j])
                         elif pressure:
                             coef += bp_pair(pi_rho2, bpsi[j])
                         if wall_viscosity:

@@ -46,6 +46,19 @@ def make_terms(dtype: type):
         return -(psi_b + psi_b) * pi_rho2
 
     @physics
+    def hydrostatic_mirror_pair(p_i, rho_i, g_dot_r, psi_b):
+        """-psi_b (p_i + p_b)/rho_i^2 against a boundary particle b with rho_b = rho_i and
+        the pressure mirrored from i plus the hydrostatic difference over the pair,
+        p_b = max(0, p_i - rho_i g.(x_i - x_b)) (``g_dot_r`` = g.(x_i - x_b)): the
+        hydrostatic pressure boundary of Band et al. 2018 (sec. 3.2) and Adami et al.
+        2012 (eq. 27) applied per pair, so that a fluid at rest in a hydrostatic pressure
+        field feels the same push from the wall as from more fluid."""
+        p_b = p_i - rho_i * g_dot_r
+        if p_b < zero:
+            p_b = zero
+        return -psi_b * (p_i + p_b) / (rho_i * rho_i)
+
+    @physics
     def mean(a, b):
         """Arithmetic mean."""
         return half * (a + b)
@@ -55,5 +68,6 @@ def make_terms(dtype: type):
         "artificial_viscosity_pair": artificial_viscosity_pair,
         "laminar_viscosity_pair": laminar_viscosity_pair,
         "boundary_pressure_pair": boundary_pressure_pair,
+        "hydrostatic_mirror_pair": hydrostatic_mirror_pair,
         "mean": mean,
     }

@@ -82,11 +82,12 @@ class Solver:
 
     def compile_pressure_acceleration(self):
         """The symmetric pressure acceleration alone (no gravity, no viscosity), with the
-        boundary pressure mirrored (p_b = p_i): what PCISPH and IISPH iterate on."""
+        boundary pressure mirrored plus its hydrostatic difference (p_b = p_i - rho_i
+        g.(x_i - x_b)): what PCISPH and IISPH iterate on."""
         f = self._features()
         body = make_forces_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
-                                f["has_boundary"], True, False, False, False, "mirror",
-                                gravity=False)
+                                f["has_boundary"], True, False, False, False,
+                                "hydrostatic_mirror", gravity=False)
         return self.sim.be.compile_body(body)
 
     def density_pass(self, eos: bool = True) -> None:

@@ -1,0 +1,99 @@
+"""A cheaper kernel launch for the per-particle kernels (numba-cuda internals).
+
+numba-cuda's launch path types every argument and converts every device array to
+its kernel parameters (pointer, shape, strides) on each call: with the 15-20 array
+arguments of a neighbour gather that costs tens of microseconds per launch, which
+dominates a step at 10k particles. The arrays of a run are the same objects step
+after step (or one of two ping-pong buffers), so their parameters are computed once
+and kept with a strong reference to the array (its id cannot be reused while
+cached); scalars are converted on every call. The launch itself goes through
+cuda.core's ``launch``, as numba-cuda's own.
+
+Used only for a kernel with exactly one compiled overload, no debug mode and no
+argument extensions, after a first launch through numba-cuda; any failure turns
+the fast path off for that kernel and falls back. ``SPHNUMBA_FAST_LAUNCH=0`` turns
+it off everywhere.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+
+ENABLED = os.environ.get("SPHNUMBA_FAST_LAUNCH", "1") != "0"
+_MAX_CACHED = 64
+
+
+class FastPathUnavailable(Exception):
+    """This launch cannot take the fast path (the caller falls back)."""
+
+
+class FastLaunch:
+    """Launch ``dispatcher``'s single compiled kernel with cached array parameters."""
+
+    def __init__(self, dispatcher, tpb: int):
+        from numba.cuda import types
+        from numba.cuda.cudadrv import driver
+        from numba.cuda.cudadrv.devicearray import DeviceNDArray
+
+        if len(dispatcher.overloads) != 1 or dispatcher.targetoptions.get("extensions"):
+            raise FastPathUnavailable("several overloads or argument extensions")
+        kern = next(iter(dispatcher.overloads.values()))
+        if kern.debug:
+            raise FastPathUnavailable("debug kernel")
+        self._kern = kern
+        self._cu = kern._codelibrary.get_cufunc().kernel
+        self._stream = driver._to_core_stream(0)
+        self._device_array = DeviceNDArray
+        self._tpb = tpb
+        self._configs: dict[int, object] = {}
+        self._arrays: dict[int, tuple] = {}
+        conv = []
+        for ty in kern.argument_types:
+            if isinstance(ty, types.Array):
+                conv.append(None)
+            elif ty == types.float32:
+                conv.append(ctypes.c_float)
+            elif ty == types.float64:
+                conv.append(ctypes.c_double)
+            elif isinstance(ty, types.Integer):
+                conv.append(getattr(ctypes, f"c_{ty}"))
+            else:
+                raise FastPathUnavailable(f"argument type {ty}")
+        self._conv = conv
+
+    def _config(self, nb: int):
+        cfg = self._configs.get(nb)
+        if cfg is None:
+            from cuda.core import LaunchConfig
+            from numba.cuda._compat import CUDA_CORE_GE_1_0
+
+            coop = {"is_cooperative" if CUDA_CORE_GE_1_0 else "cooperative_launch":
+                    self._kern.cooperative}
+            cfg = self._configs[nb] = LaunchConfig(grid=(nb, 1, 1), block=(self._tpb, 1, 1),
+                                                   shmem_size=0, **coop)
+        return cfg
+
+    def _array_params(self, ty, a) -> list:
+        hit = self._arrays.get(id(a))
+        if hit is not None and hit[0] is a:
+            return hit[1]
+        if not isinstance(a, self._device_array):
+            raise FastPathUnavailable("a host array (numba-cuda would copy it)")
+        params: list = []
+        self._kern._prepare_args(ty, a, self._stream, [], params)
+        if len(self._arrays) >= _MAX_CACHED:
+            self._arrays.clear()
+        self._arrays[id(a)] = (a, params)
+        return params
+
+    def __call__(self, nb: int, args: tuple) -> None:
+        from cuda.core import launch
+
+        params: list = []
+        for ty, conv, a in zip(self._kern.argument_types, self._conv, args, strict=True):
+            if conv is None:
+                params.extend(self._array_params(ty, a))
+            else:
+                params.append(conv(a))
+        launch(self._stream, self._config(nb), self._cu, *params)
