@@ -63,6 +63,8 @@ class Simulation:
 
     #: optional ``mark(phase)`` callable; the benchmark uses it to time phases
     phase_timer: Callable[[str], None] | None = None
+    #: optional ``sphnumba.checkpoint.Checkpointer`` (see ``enable_checkpoints``)
+    checkpointer = None
 
     def __init__(self, scene: Scene, solver: str = "wcsph", backend: str = "cpu",
                  neighbours: str = "zsort", dtype=None, dt: float | None = None,
@@ -70,6 +72,8 @@ class Simulation:
                  density: str = "summation", skin: float = 0.0, rebuild_every: int = 1,
                  reorder_every: int = 10, clamp_negative_pressure: bool = True,
                  lattice_normalise: bool = True, solver_options: dict | None = None):
+        # every constructor argument but the scene, so that a checkpoint can rebuild the run
+        self.init_args = {k: v for k, v in locals().items() if k not in ("self", "scene")}
         if not isinstance(scene, Scene):
             raise TypeError(f"scene must be a sphnumba.Scene, got {type(scene).__name__}")
         cls = solver_class(solver)
@@ -213,6 +217,8 @@ class Simulation:
                         1, math.floor((self.t - ob.next_time) / ob.every_time) + 1)
             if due or force:
                 ob.fn(self)
+        if self.checkpointer is not None:  # last, so that it saves the observers' new state
+            self.checkpointer.after_notify(self)
 
     # -- stepping --------------------------------------------------------------------
     def step(self) -> dict:
@@ -252,11 +258,14 @@ class Simulation:
             return "(" + ", ".join(f"{float(x):.6g}" for x in v) + ")"
 
         where = "; ".join(f"id {int(ids[i])} at {fmt(pos[:, i])}" for i in k)
-        raise SimulationError(
+        msg = (
             f"step {self.step_count + 1} (t = {self.t:.6g} s): {int(wrong.sum())} fluid "
             f"particles left the domain {fmt(self.lo)}..{fmt(self.hi)} or became NaN "
             f"({where}). Reduce the time step (cfl) or enlarge Scene.domain."
         )
+        if self.checkpointer is not None:
+            msg += " " + self.checkpointer.save_failure(self, msg)
+        raise SimulationError(msg)
 
     def run(self, t_end: float, progress: bool | Callable = False) -> Simulation:
         """Advance until simulated time ``t_end`` [s]; observers fire as registered.
@@ -284,6 +293,32 @@ class Simulation:
         if progress and hasattr(progress, "close"):
             progress.close()
         return self
+
+    # -- checkpoints -----------------------------------------------------------------
+    def checkpoint(self, path, overwrite: bool = False) -> None:
+        """Write the complete state to the HDF5 checkpoint ``path`` now (atomically: a
+        temporary file renamed over ``path``); see ``sphnumba.checkpoint``."""
+        from .checkpoint import save_checkpoint
+        from .io.hdf5 import check_writable
+
+        save_checkpoint(self, check_writable(path, overwrite))
+
+    def enable_checkpoints(self, path, every_time: float | None = None,
+                           overwrite: bool = False):
+        """Write a checkpoint to ``path`` every ``every_time`` simulated seconds (None:
+        only when a step fails); returns the ``sphnumba.checkpoint.Checkpointer``."""
+        from .checkpoint import Checkpointer
+
+        self.checkpointer = Checkpointer(path, every_time, overwrite=overwrite, start=self.t)
+        return self.checkpointer
+
+    @classmethod
+    def resume(cls, path, allow_failed: bool = False) -> Simulation:
+        """The simulation saved in checkpoint ``path``, state restored bit for bit, its
+        HDF5 writers and checkpoints re-attached (see ``sphnumba.checkpoint.restore``)."""
+        from .checkpoint import restore
+
+        return restore(path, allow_failed=allow_failed)
 
     # -- results ---------------------------------------------------------------------
     def fields(self, sort_by_id: bool = True) -> dict[str, np.ndarray]:

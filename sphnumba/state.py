@@ -92,6 +92,11 @@ class ParticleSet:
             self._arrays[name] = dst
             self._spare[(name, info.vector, info.dtype.str)] = src
 
+    def assign(self, name: str, values: np.ndarray) -> None:
+        """Overwrite field ``name`` in place with host ``values`` (same shape and dtype), so
+        that references to the array held elsewhere stay valid (used by restarts)."""
+        self.backend.copy_into(self._arrays[name], values)
+
     def host(self, name: str) -> np.ndarray:
         """Host copy of a field."""
         return self.backend.to_host(self._arrays[name])

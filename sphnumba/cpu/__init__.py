@@ -40,6 +40,14 @@ def to_host(a) -> np.ndarray:
     return np.array(a, copy=True)
 
 
+def copy_into(dst, host: np.ndarray) -> None:
+    """Overwrite the backend array ``dst`` in place with ``host`` (same shape and dtype)."""
+    host = np.asarray(host)
+    if host.shape != dst.shape or host.dtype != dst.dtype:
+        raise ValueError(f"copy_into: {host.shape} {host.dtype} into {dst.shape} {dst.dtype}")
+    np.copyto(dst, host)
+
+
 def synchronize() -> None:
     """Wait for queued work (nothing to wait for on the CPU)."""
 

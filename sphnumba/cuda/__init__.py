@@ -55,6 +55,14 @@ def to_host(a) -> np.ndarray:
     return a.copy_to_host()
 
 
+def copy_into(dst, host: np.ndarray) -> None:
+    """Overwrite the device array ``dst`` in place with ``host`` (same shape and dtype)."""
+    host = np.ascontiguousarray(host)
+    if host.shape != dst.shape or host.dtype != dst.dtype:
+        raise ValueError(f"copy_into: {host.shape} {host.dtype} into {dst.shape} {dst.dtype}")
+    dst.copy_to_device(host)
+
+
 def synchronize() -> None:
     """Wait for all queued kernels."""
     cuda.synchronize()

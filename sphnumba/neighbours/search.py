@@ -142,6 +142,32 @@ class NeighbourSearch:
         self.since_rebuild = 0
         self.rebuilds += 1
 
+    #: arrays that hold the structure of the last rebuild (restored by a restart, because
+    #: with a skin the structure was built from older positions than the current ones)
+    STATE_ARRAYS = ("counts", "start", "cell", "local", "order", "head", "nxt")
+
+    def state_dict(self) -> dict:
+        """Everything that depends on the run's history: the rebuild counters, the motion
+        bound since the last rebuild [m] and the cell structure of that rebuild (host)."""
+        d = {"strategy": self.strategy, "displacement": float(self.displacement),
+             "since_rebuild": self.since_rebuild, "rebuilds": self.rebuilds}
+        for name in self.STATE_ARRAYS:
+            if hasattr(self, name):
+                d[name] = self.be.to_host(getattr(self, name))
+        return d
+
+    def load_state_dict(self, d: dict) -> None:
+        """Restore what ``state_dict`` returned (in place: the arrays keep their identity)."""
+        if d["strategy"] != self.strategy:
+            raise ValueError(f"neighbour state of strategy {d['strategy']!r} cannot be loaded "
+                             f"into a {self.strategy!r} search")
+        for name in self.STATE_ARRAYS:
+            if hasattr(self, name):
+                self.be.copy_into(getattr(self, name), d[name])
+        self.displacement = float(d["displacement"])
+        self.since_rebuild = int(d["since_rebuild"])
+        self.rebuilds = int(d["rebuilds"])
+
     def nbytes(self) -> int:
         """Bytes of neighbour-search arrays on the backend."""
         arrs = [self.gf, self.gi, self.rank, self.counts, self.start, self.cell, self.local,

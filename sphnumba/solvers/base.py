@@ -66,6 +66,18 @@ class Solver:
         kernel(w.n, s.prm, w["pos"], w["vol"], w["mass"], w["p"], w["pr2"], f["pos"], f["rho"],
                f["p"], s.neigh.gf, s.neigh.gi, s.neigh.rank, ca, cb)
 
+    # -- restart ----------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """State that a restart must restore and that does not live in a registered
+        field (fields are saved generically): e.g. iteration counters or a warm start
+        kept in a plain attribute. Values: numpy arrays (host), numbers, strings, lists or
+        nested dicts of those. The default solver keeps none."""
+        return {}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore what ``state_dict`` returned; called after ``prime``, so it overrides
+        whatever priming recomputed."""
+
     # -- the step -------------------------------------------------------------------
     def prime(self) -> None:
         """Bring state that lags one evaluation (wall masses) in line with the start."""
