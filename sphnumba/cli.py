@@ -1,4 +1,4 @@
-"""The ``sphnumba`` command line: ``cases``, ``run``, ``bench``."""
+"""The ``sphnumba`` command line: ``cases``, ``run``, ``resume``, ``bench``."""
 
 from __future__ import annotations
 
@@ -17,31 +17,64 @@ def _cmd_cases(args) -> int:
 
 
 def _cmd_run(args) -> int:
+    from .checkpoint import check_checkpoint_paths
     from .io.hdf5 import HDF5Writer, check_writable
+    from .run_control import default_checkpoint_path
     from .scene.cases import make_case
     from .simulation import Simulation
 
     output = args.output or f"{args.case}.h5"
     check_writable(output, args.overwrite)
+    ckpt = args.checkpoint or default_checkpoint_path(output)
+    check_checkpoint_paths(ckpt, args.overwrite)
     scene = make_case(args.case, dx=args.dx)
     sim = Simulation(scene, solver=args.solver, backend=args.backend,
                      neighbours=args.neighbours, dtype=args.dtype, density=args.density)
     writer = HDF5Writer(output, overwrite=args.overwrite)
     sim.add_observer(writer, every_time=args.every)
+    # without --checkpoint-every, a checkpoint is written only on Ctrl-C or a failed step
+    sim.enable_checkpoints(ckpt, args.checkpoint_every, overwrite=args.overwrite)
     print(f"{args.case}: {sim.n_fluid} fluid + {sim.n_wall} wall particles, dx = {scene.dx:g} m, "
           f"{args.solver} on {args.backend} ({args.neighbours}, {sim.describe()['dtype']}), "
           f"c0 = {sim.c0:.3g} m/s -> {output}", file=sys.stderr)
+    return _run(sim, args.t_end, args.quiet)
+
+
+def _run(sim, t_end: float, quiet: bool) -> int:
+    from .run_control import check_output_room, run_guarded, writers_of
+
+    check_output_room(sim, t_end, sim.checkpointer)
     t0 = time.perf_counter()
     try:
-        sim.run(args.t_end, progress=not args.quiet)
+        run_guarded(sim, t_end, progress=not quiet)
     finally:
-        writer.close()
+        for writer, _ in writers_of(sim):
+            writer.close()
     wall = time.perf_counter() - t0
     ups = sim.n_fluid * sim.step_count / max(sim.wall_time, 1e-9)
+    frames = "; ".join(f"{w.frames} frames in {w.path}" for w, _ in writers_of(sim))
+    ckpt = sim.checkpointer
+    saved = (f"; checkpoint {ckpt.path}" if ckpt is not None and ckpt.saved_step == sim.step_count
+             else "")
     print(f"done: {sim.step_count} steps to t = {sim.t:.4g} s in {wall:.1f} s "
-          f"({ups / 1e6:.2f} M particle-updates/s), {writer.frames} frames in {output}",
+          f"({ups / 1e6:.2f} M particle-updates/s), {frames or 'no frames'}{saved}",
           file=sys.stderr)
     return 0
+
+
+def _cmd_resume(args) -> int:
+    from .checkpoint import restore
+
+    sim = restore(args.checkpoint)
+    if sim.checkpointer is None:  # a checkpoint written by Simulation.checkpoint
+        sim.enable_checkpoints(args.checkpoint, None, overwrite=True)
+    t_end = args.t_end if args.t_end is not None else sim.checkpointer.meta.get("t_end")
+    if t_end is None:
+        raise ValueError(f"{args.checkpoint} does not say until when the run goes; "
+                         "give --t-end")
+    print(f"resuming {args.checkpoint}: {sim.n_fluid} fluid + {sim.n_wall} wall particles at "
+          f"step {sim.step_count}, t = {sim.t:.6g} s, until t = {t_end:g} s", file=sys.stderr)
+    return _run(sim, t_end, args.quiet)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -65,9 +98,20 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--density", default="summation", choices=["summation", "shepard"])
     r.add_argument("--output", default=None, help="HDF5 file (default CASE.h5)")
     r.add_argument("--every", type=float, default=0.02, help="seconds between frames")
-    r.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace an existing output and checkpoint")
+    r.add_argument("--checkpoint-every", type=float, default=None, metavar="T",
+                   help="write a checkpoint every T simulated seconds (and at the end)")
+    r.add_argument("--checkpoint", default=None, metavar="FILE",
+                   help="checkpoint file (default OUTPUT.ckpt.h5; also written on Ctrl-C)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_run)
+    c = sub.add_parser("resume", help="continue a run from its checkpoint")
+    c.add_argument("checkpoint", help="checkpoint file written by run --checkpoint-every")
+    c.add_argument("--t-end", type=float, default=None,
+                   help="simulated time to reach [s] (default: the original run's)")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
+    c.set_defaults(func=_cmd_resume)
     sub.add_parser("bench", help="speed tables: sphnumba bench --help")
     return p
 
@@ -80,9 +124,18 @@ def main(argv: list[str] | None = None) -> int:
 
         return bench_main(argv[1:])
     args = build_parser().parse_args(argv)
+    from .run_control import RunInterrupted
+
     try:
         return args.func(args)
-    except (ValueError, FileExistsError, FileNotFoundError, PermissionError, RuntimeError) as e:
+    except RunInterrupted as e:
+        print(f"sphnumba: {e}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print("sphnumba: aborted (Ctrl-C); frames and checkpoints written before are kept",
+              file=sys.stderr)
+        return 130
+    except (ValueError, OSError, RuntimeError) as e:
         print(f"sphnumba: error: {e}", file=sys.stderr)
         return 2
 

@@ -34,14 +34,23 @@ def check_writable(path: str | os.PathLike, overwrite: bool) -> Path:
         raise FileNotFoundError(f"folder {parent} for output {path.name} does not exist")
     if not os.access(parent, os.W_OK):
         raise PermissionError(f"folder {parent} is not writable; choose another --output")
+    from .diskspace import probe_writable
+
+    probe_writable(parent)
     return path
 
 
 class HDF5Writer:
     """Observer appending a frame per call.
 
-    Use as ``sim.add_observer(HDF5Writer(path), every_time=0.02)``.
+    Use as ``sim.add_observer(HDF5Writer(path), every_time=0.02)``. Before each frame it
+    checks that the disk has room for it (``sphnumba.io.diskspace.ensure_room``), so that a
+    full disk stops the run between two complete frames.
     """
+
+    #: step and time [s] of the last frame written (None before the first)
+    last_step: int | None = None
+    last_t: float | None = None
 
     def __init__(self, path: str | os.PathLike, overwrite: bool = False,
                  fields: tuple[str, ...] = FRAME_FIELDS):
@@ -69,6 +78,58 @@ class HDF5Writer:
         return f
 
     def __call__(self, sim) -> None:
+        from .diskspace import ensure_room
+
+        k = self.frames
+        ensure_room(self.path, self.frame_nbytes(sim), f"frame {k}")
+        try:
+            self._write_frame(sim)
+        except (OSError, RuntimeError) as e:  # h5py reports failed writes as either
+            self.frames = k
+            raise OSError(f"writing frame {k} to {self.path} failed: {e}") from e
+        self.last_step, self.last_t = sim.step_count, sim.t
+
+    def frame_nbytes(self, sim) -> int:
+        """Estimated bytes one frame of ``sim`` takes in the file."""
+        from .diskspace import FRAME_OVERHEAD
+
+        f = sim.fluid
+        data = sum(np.dtype(f.info(k).dtype).itemsize * f.n * (f.dim if f.info(k).vector else 1)
+                   for k in self.fields if k in f)
+        return data + FRAME_OVERHEAD
+
+    # -- restart ------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """What a checkpoint needs to continue this file: its path, fields, frame count."""
+        return {"path": str(self.path.resolve()), "fields": list(self.fields),
+                "frames": self.frames, "last_step": self.last_step, "last_t": self.last_t}
+
+    @classmethod
+    def from_state_dict(cls, state: dict) -> HDF5Writer:
+        """Reopen the file of ``state`` to append after its first ``frames`` frames; later
+        frames (written after the checkpoint that is being resumed) are deleted, so the
+        file holds each simulated time once."""
+        path, frames = Path(state["path"]), int(state["frames"])
+        if frames and not path.exists():
+            raise FileNotFoundError(f"the output {path} of the run being resumed is missing "
+                                    f"(it held {frames} frames)")
+        w = cls(path, overwrite=True, fields=tuple(state["fields"]))
+        w.frames, w.last_step, w.last_t = frames, state["last_step"], state["last_t"]
+        if not path.exists():
+            return w
+        f = h5py.File(w.path, "r+", locking=False)
+        names = sorted(f["frames"]) if f.attrs.get("format") == FORMAT else None
+        if names is None or names[:w.frames] != [f"{k:06d}" for k in range(w.frames)]:
+            f.close()
+            raise ValueError(f"{w.path} is not the output of the run being resumed (it does "
+                             f"not hold the {w.frames} frames written before the checkpoint)")
+        for name in names[w.frames:]:
+            del f["frames"][name]
+        f.flush()
+        w._file = f
+        return w
+
+    def _write_frame(self, sim) -> None:
         if self._file is None:
             self._file = self._open(sim)
         data = sim.fluid.host_all()
