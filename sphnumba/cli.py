@@ -37,22 +37,24 @@ def _cmd_run(args) -> int:
     print(f"{args.case}: {sim.n_fluid} fluid + {sim.n_wall} wall particles, dx = {scene.dx:g} m, "
           f"{args.solver} on {args.backend} ({args.neighbours}, {sim.describe()['dtype']}), "
           f"c0 = {sim.c0:.3g} m/s -> {output}", file=sys.stderr)
-    return _run(sim, args.t_end, args.quiet)
+    return _run(sim, args.t_end, args.quiet, [writer])
 
 
-def _run(sim, t_end: float, quiet: bool) -> int:
-    from .run_control import check_output_room, run_guarded, writers_of
+def _run(sim, t_end: float, quiet: bool, writers: list) -> int:
+    """Check the disk, run with Ctrl-C and write errors handled, close ``writers``."""
+    from .run_control import check_output_room, run_guarded
 
     check_output_room(sim, t_end, sim.checkpointer)
     t0 = time.perf_counter()
     try:
         run_guarded(sim, t_end, progress=not quiet)
     finally:
-        for writer, _ in writers_of(sim):
+        for writer in writers:
             writer.close()
     wall = time.perf_counter() - t0
     ups = sim.n_fluid * sim.step_count / max(sim.wall_time, 1e-9)
-    frames = "; ".join(f"{w.frames} frames in {w.path}" for w, _ in writers_of(sim))
+    frames = "; ".join(f"{getattr(w, 'frames', '?')} frames in {getattr(w, 'path', w)}"
+                       for w in writers)
     ckpt = sim.checkpointer
     saved = (f"; checkpoint {ckpt.path}" if ckpt is not None and ckpt.saved_step == sim.step_count
              else "")
@@ -74,7 +76,8 @@ def _cmd_resume(args) -> int:
                          "give --t-end")
     print(f"resuming {args.checkpoint}: {sim.n_fluid} fluid + {sim.n_wall} wall particles at "
           f"step {sim.step_count}, t = {sim.t:.6g} s, until t = {t_end:g} s", file=sys.stderr)
-    return _run(sim, t_end, args.quiet)
+    writers = [ob.fn for ob in sim._observers if callable(getattr(ob.fn, "close", None))]
+    return _run(sim, t_end, args.quiet, writers)
 
 
 def build_parser() -> argparse.ArgumentParser:
