@@ -179,6 +179,6 @@ def run_guarded(sim, t_end: float, progress: bool | Callable = False,
 
 
 def default_checkpoint_path(output: str | Path) -> Path:
-    """The checkpoint next to an output file: ``run.h5`` -> ``run.ckpt.h5``."""
+    """The checkpoint next to an output: ``run.h5`` (or ``run.pvd``) -> ``run.ckpt.h5``."""
     output = Path(output)
-    return output.with_name(output.name.removesuffix(".h5") + ".ckpt.h5")
+    return output.with_name(output.with_suffix("").name + ".ckpt.h5")
