@@ -10,7 +10,8 @@ Layout (format ``sphnumba-checkpoint-1``)::
                     order; attrs vector, permuted, unit
     /neighbours     ``NeighbourSearch.state_dict()``: rebuild and reorder counters, the
                     motion bound since the last rebuild, the cell structure of that rebuild
-    /solver         ``Solver.state_dict()`` (state outside the registered fields)
+    /state/NAME     ``sim.NAME.state_dict()`` for each name in ``STATEFUL`` that the
+                    Simulation has (the solver; emitters and the like plug in here)
     /observers/NNN  each observer's schedule and, for restorable types (``HDF5Writer``;
                     see ``register_observer_type``), its ``state_dict()``
     /checkpointer   the periodic checkpoints' schedule
@@ -43,10 +44,24 @@ FORMAT = "sphnumba-checkpoint-1"
 #: observer classes a checkpoint can rebuild, by class name; each has ``state_dict()``
 #: and a classmethod ``from_state_dict(state)``
 OBSERVER_TYPES: dict[str, type] = {"HDF5Writer": HDF5Writer}
+#: Simulation attributes whose ``state_dict()`` / ``load_state_dict()`` a checkpoint saves
+#: and restores (state outside the registered particle fields); an attribute a
+#: Simulation lacks, or without ``state_dict``, is skipped
+STATEFUL: list[str] = ["solver", "step_log", "emitters"]
 
 
 class CheckpointError(ValueError):
     """A checkpoint file cannot be used; the message says why and what to do."""
+
+
+def stateful_parts(sim) -> dict:
+    """The objects of ``sim`` named in ``STATEFUL`` that have ``state_dict``."""
+    parts = {}
+    for name in STATEFUL:
+        obj = getattr(sim, name, None)
+        if callable(getattr(obj, "state_dict", None)):
+            parts[name] = obj
+    return parts
 
 
 def register_observer_type(cls: type) -> type:
@@ -171,7 +186,9 @@ def save_checkpoint(sim, path: str | os.PathLike, failure: str | None = None) ->
             _write_set(f.create_group("fluid"), sim.fluid)
             _write_set(f.create_group("walls"), sim.walls)
             write_tree(f.create_group("neighbours"), sim.neigh.state_dict())
-            write_tree(f.create_group("solver"), sim.solver.state_dict())
+            state = f.create_group("state")
+            for name, obj in stateful_parts(sim).items():
+                write_tree(state.create_group(name), obj.state_dict())
             obs = f.create_group("observers")
             for k, ob in enumerate(sim._observers):
                 write_tree(obs.create_group(f"{k:03d}"), _observer_entry(ob))
@@ -219,7 +236,8 @@ def _open(path: Path) -> h5py.File:
 def read_checkpoint(path: str | os.PathLike) -> dict:
     """Everything in checkpoint ``path`` as host data: ``header`` (dict), ``t`` [s],
     ``dt`` [s], ``step``, ``wall_time`` [s], ``fluid`` and ``walls`` (field -> array, in
-    the saved particle order), ``neighbours``, ``solver``, ``observers`` (list),
+    the saved particle order), ``neighbours``, ``state`` (name -> the ``state_dict`` of
+    that part: ``solver``, ...), ``observers`` (list),
     ``checkpointer`` (dict or None)."""
     with _open(Path(path)) as f:
         out = {"header": json.loads(f.attrs["header"]), "t": float(f.attrs["t"]),
@@ -229,7 +247,7 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
             g = f[name]
             out[name] = {k: g[k][()] for k in json.loads(g.attrs["order"])}
         out["neighbours"] = read_tree(f["neighbours"])
-        out["solver"] = read_tree(f["solver"])
+        out["state"] = {k: read_tree(g) for k, g in f["state"].items()}
         out["observers"] = [read_tree(f["observers"][k]) for k in sorted(f["observers"])]
         out["checkpointer"] = read_tree(f["checkpointer"]) if "checkpointer" in f else None
     return out
@@ -246,7 +264,8 @@ def _load_set(pset, saved: dict, path: Path) -> None:
 
 def load_state(sim, data: dict, path: str | os.PathLike = "checkpoint") -> None:
     """Overwrite the state of ``sim`` (built from the same scene and arguments) with
-    ``data`` from ``read_checkpoint``: fields, neighbour search, solver, time, step, dt.
+    ``data`` from ``read_checkpoint``: fields, neighbour search, the ``STATEFUL`` parts
+    (solver, ...), time, step, dt.
     Call it after construction (which primes the solver), never before."""
     path = Path(path)
     run = data["header"]["run"]
@@ -257,7 +276,12 @@ def load_state(sim, data: dict, path: str | os.PathLike = "checkpoint") -> None:
     if sim.n_wall:
         _load_set(sim.walls, data["walls"], path)
     sim.neigh.load_state_dict(data["neighbours"])
-    sim.solver.load_state_dict(data["solver"])
+    parts = stateful_parts(sim)
+    for name, state in data["state"].items():
+        if name not in parts:
+            raise CheckpointError(f"{path} holds state of {name!r}, which this simulation "
+                                  "lacks (written by another version of sphnumba?)")
+        parts[name].load_state_dict(state)
     sim.t = data["t"]
     sim.dt = data["dt"]
     sim.step_count = data["step"]

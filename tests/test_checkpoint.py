@@ -81,9 +81,11 @@ def assert_same_state(a: dict, b: dict) -> None:
     assert a["neighbours"].keys() == b["neighbours"].keys()
     for name, v in a["neighbours"].items():
         assert same_bits(v, b["neighbours"][name]), f"neighbours.{name} differs"
-    assert a["solver"].keys() == b["solver"].keys()
-    for name, v in a["solver"].items():
-        assert same_bits(v, b["solver"][name]), f"solver.{name} differs"
+    assert a["state"].keys() == b["state"].keys()
+    for part, state in a["state"].items():
+        assert state.keys() == b["state"][part].keys()
+        for name, v in state.items():
+            assert same_bits(v, b["state"][part][name]), f"{part}.{name} differs"
 
 
 def frames(path: Path) -> list[dict]:
@@ -373,3 +375,24 @@ def test_resume_names_the_observers_it_cannot_rebuild(tmp_path):
         b = s.Simulation.resume(tmp_path / "c.h5")
     assert [type(ob.fn).__name__ for ob in b._observers] == ["HDF5Writer"]
     assert b._observers[0].fn.frames == sim._observers[1].fn.frames
+
+
+def test_writer_resumed_drops_what_came_after_the_checkpoint(tmp_path):
+    sim = small()
+    w = s.HDF5Writer(tmp_path / "o.h5")
+    w(sim)
+    # an appendable series beside the frames (per-step logs are kept this way)
+    w._file.create_group("log").create_dataset("x", data=[1.0, 2.0], maxshape=(None,))
+    state = w.state_dict()
+    sim.step()
+    w(sim)
+    w._file["log/x"].resize(5, axis=0)
+    w.close()
+    w2 = s.HDF5Writer.from_state_dict(state)
+    sim.step()
+    w2(sim)
+    w2.close()
+    r = s.load(tmp_path / "o.h5")
+    assert list(r.steps) == [0, 2]
+    with h5py.File(tmp_path / "o.h5", "r") as f:
+        assert list(f["log/x"][()]) == [1.0, 2.0]

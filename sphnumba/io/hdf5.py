@@ -100,9 +100,19 @@ class HDF5Writer:
 
     # -- restart ------------------------------------------------------------------------
     def state_dict(self) -> dict:
-        """What a checkpoint needs to continue this file: its path, fields, frame count."""
+        """What a checkpoint needs to continue this file: its path, fields, frame count and
+        the lengths of its appendable (first axis unlimited) datasets outside the frames."""
+        series = {}
+        if self._file is not None:
+            for key, item in self._file.items():
+                if key in ("frames", "walls") or not isinstance(item, h5py.Group):
+                    continue
+                for name, d in item.items():
+                    if isinstance(d, h5py.Dataset) and d.maxshape and d.maxshape[0] is None:
+                        series[f"{key}/{name}"] = d.shape[0]
         return {"path": str(self.path.resolve()), "fields": list(self.fields),
-                "frames": self.frames, "last_step": self.last_step, "last_t": self.last_t}
+                "frames": self.frames, "last_step": self.last_step, "last_t": self.last_t,
+                "series": series}
 
     @classmethod
     def from_state_dict(cls, state: dict) -> HDF5Writer:
@@ -125,6 +135,9 @@ class HDF5Writer:
                              f"not hold the {w.frames} frames written before the checkpoint)")
         for name in names[w.frames:]:
             del f["frames"][name]
+        for name, length in state.get("series", {}).items():
+            if name in f and f[name].shape[0] > length:
+                f[name].resize(length, axis=0)
         f.flush()
         w._file = f
         return w
