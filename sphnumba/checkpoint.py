@@ -295,7 +295,8 @@ def restore(path: str | os.PathLike, allow_failed: bool = False, observers: bool
     observers: also re-attach the observers of restorable types (``HDF5Writer`` goes on
     appending to its file, whose frames after the checkpoint are deleted) with their
     schedules, and the periodic checkpoints, which go on writing to ``path``. Observers of
-    other types are listed in a warning: add them again with ``add_observer``.
+    other types are listed in a warning and in ``sim.unrestored_observers``: add them
+    again with ``add_observer``.
     allow_failed: accept a checkpoint of a failed step (for inspection).
     """
     from .scene.scene import Scene
@@ -311,6 +312,7 @@ def restore(path: str | os.PathLike, allow_failed: bool = False, observers: bool
             "Resume from the last periodic checkpoint instead.")
     sim = Simulation(Scene.from_dict(header["scene"]), **header["simulation"])
     load_state(sim, data, path)
+    sim.unrestored_observers = [] if observers else [e["name"] for e in data["observers"]]
     if not observers:
         return sim
     skipped = []
@@ -321,6 +323,7 @@ def restore(path: str | os.PathLike, allow_failed: bool = False, observers: bool
         fn = OBSERVER_TYPES[entry["type"]].from_state_dict(entry["state"])
         sim.add_observer(fn, every_steps=entry["every_steps"], every_time=entry["every_time"])
         sim._observers[-1].next_time = entry["next_time"]
+    sim.unrestored_observers = skipped
     if skipped:
         warnings.warn(f"observers {', '.join(skipped)} of the checkpointed run were not "
                       "restored (not a registered type); add them again with add_observer",

@@ -65,8 +65,14 @@ def _run(sim, t_end: float, quiet: bool, writers: list) -> int:
 
 
 def _cmd_resume(args) -> int:
-    from .checkpoint import restore
+    from .checkpoint import OBSERVER_TYPES, read_checkpoint, restore
 
+    lost = [e["name"] for e in read_checkpoint(args.checkpoint)["observers"]
+            if e["type"] not in OBSERVER_TYPES]
+    if lost:  # refused before restore touches the outputs
+        raise ValueError(f"cannot resume {args.checkpoint} from the command line: its "
+                         f"observers {', '.join(lost)} cannot be rebuilt from a checkpoint; "
+                         "resume it from a script (Simulation.resume) and add them again")
     sim = restore(args.checkpoint)
     if sim.checkpointer is None:  # a checkpoint written by Simulation.checkpoint
         sim.enable_checkpoints(args.checkpoint, None, overwrite=True)

@@ -364,15 +364,18 @@ def test_cuda_restore_is_exact_and_steps_on_alike(tmp_path):
         np.testing.assert_allclose(fb[k], fa[k], rtol=1e-5, atol=1e-6 * np.abs(fa[k]).max())
 
 
-def test_resume_names_the_observers_it_cannot_rebuild(tmp_path):
+def test_resume_names_the_observers_it_cannot_rebuild(tmp_path, capsys):
     sim = small()
     seen = []
     sim.add_observer(lambda s_: seen.append(s_.t), every_steps=1)
     sim.add_observer(s.HDF5Writer(tmp_path / "o.h5"), every_steps=2)
     sim.run(0.002)
     sim.checkpoint(tmp_path / "c.h5")
+    assert main(["resume", str(tmp_path / "c.h5")]) == 2  # cannot continue all outputs
+    assert "<lambda> cannot be rebuilt" in capsys.readouterr().err
     with pytest.warns(UserWarning, match="<lambda>.* not restored"):
         b = s.Simulation.resume(tmp_path / "c.h5")
+    assert [n.rsplit(".", 1)[-1] for n in b.unrestored_observers] == ["<lambda>"]
     assert [type(ob.fn).__name__ for ob in b._observers] == ["HDF5Writer"]
     assert b._observers[0].fn.frames == sim._observers[1].fn.frames
 
