@@ -3,8 +3,11 @@
 Layout (format ``sphnumba-checkpoint-1``)::
 
     /               attrs: format, version, t [s], dt [s] (the next step's), step,
-                    wall_time [s], header (JSON: scene, Simulation arguments, run
-                    description, diagnostics, failure message, metadata such as t_end)
+                    wall_time [s], header (JSON: scene and its class, Simulation
+                    arguments, run description, diagnostics, failure message, metadata
+                    such as t_end)
+    /scene_arrays   array fields of the scene that ``to_dict`` leaves out (a scene of
+                    explicit particles)
     /fluid, /walls  every registered field of the particle set, in the registry's
                     current order (attr ``order``) and the particles' current (sorted)
                     order; attrs vector, permuted, unit
@@ -28,6 +31,8 @@ A checkpoint is written to ``NAME.tmp`` and renamed over ``NAME`` only when comp
 
 from __future__ import annotations
 
+import dataclasses
+import importlib
 import json
 import math
 import os
@@ -62,6 +67,38 @@ def stateful_parts(sim) -> dict:
         if callable(getattr(obj, "state_dict", None)):
             parts[name] = obj
     return parts
+
+
+def _scene_class_name(scene) -> str:
+    cls = type(scene)
+    return f"{cls.__module__}:{cls.__qualname__}"
+
+
+#: Scene classes a checkpoint can rebuild, by "module:qualname" (besides sphnumba's own,
+#: which are imported on demand)
+SCENE_TYPES: dict[str, type] = {}
+
+
+def register_scene_type(cls: type) -> type:
+    """Let checkpoints rebuild scenes of class ``cls`` (a Scene subclass whose
+    ``from_dict`` accepts ``to_dict()`` plus its array fields); usable as a decorator."""
+    SCENE_TYPES[f"{cls.__module__}:{cls.__qualname__}"] = cls
+    return cls
+
+
+def _scene_class(name: str) -> type:
+    if name in SCENE_TYPES:
+        return SCENE_TYPES[name]
+    module, _, qualname = name.partition(":")
+    if module == "sphnumba" or module.startswith("sphnumba."):
+        return getattr(importlib.import_module(module), qualname)
+    raise CheckpointError(f"the checkpoint's scene is a {name}, which is not registered: "
+                          "call sphnumba.checkpoint.register_scene_type(cls) first")
+
+
+def _scene_arrays(scene) -> dict:
+    return {f.name: getattr(scene, f.name) for f in dataclasses.fields(scene)
+            if isinstance(getattr(scene, f.name), np.ndarray)}
 
 
 def register_observer_type(cls: type) -> type:
@@ -166,6 +203,7 @@ def save_checkpoint(sim, path: str | os.PathLike, failure: str | None = None) ->
     cp = sim.checkpointer
     header = {
         "scene": sim.scene.to_dict(),
+        "scene_class": _scene_class_name(sim.scene),
         "simulation": _simulation_args(sim),
         "run": sim.describe(),
         "diagnostics": {k: _plain(v) for k, v in sim.diagnostics.items()
@@ -183,6 +221,7 @@ def save_checkpoint(sim, path: str | os.PathLike, failure: str | None = None) ->
             f.attrs["step"] = int(sim.step_count)
             f.attrs["wall_time"] = float(sim.wall_time)
             f.attrs["header"] = json.dumps(header)
+            write_tree(f.create_group("scene_arrays"), _scene_arrays(sim.scene))
             _write_set(f.create_group("fluid"), sim.fluid)
             _write_set(f.create_group("walls"), sim.walls)
             write_tree(f.create_group("neighbours"), sim.neigh.state_dict())
@@ -235,7 +274,8 @@ def _open(path: Path) -> h5py.File:
 
 def read_checkpoint(path: str | os.PathLike) -> dict:
     """Everything in checkpoint ``path`` as host data: ``header`` (dict), ``t`` [s],
-    ``dt`` [s], ``step``, ``wall_time`` [s], ``fluid`` and ``walls`` (field -> array, in
+    ``dt`` [s], ``step``, ``wall_time`` [s], ``scene_arrays``, ``fluid`` and ``walls``
+    (field -> array, in
     the saved particle order), ``neighbours``, ``state`` (name -> the ``state_dict`` of
     that part: ``solver``, ...), ``observers`` (list),
     ``checkpointer`` (dict or None)."""
@@ -246,6 +286,7 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
         for name in ("fluid", "walls"):
             g = f[name]
             out[name] = {k: g[k][()] for k in json.loads(g.attrs["order"])}
+        out["scene_arrays"] = read_tree(f["scene_arrays"])
         out["neighbours"] = read_tree(f["neighbours"])
         out["state"] = {k: read_tree(g) for k, g in f["state"].items()}
         out["observers"] = [read_tree(f["observers"][k]) for k in sorted(f["observers"])]
@@ -299,7 +340,6 @@ def restore(path: str | os.PathLike, allow_failed: bool = False, observers: bool
     again with ``add_observer``.
     allow_failed: accept a checkpoint of a failed step (for inspection).
     """
-    from .scene.scene import Scene
     from .simulation import Simulation
 
     path = Path(path)
@@ -310,7 +350,9 @@ def restore(path: str | os.PathLike, allow_failed: bool = False, observers: bool
             f"{path} holds the state of a failed step, kept for inspection "
             f"(sphnumba.checkpoint.read_checkpoint), not for resuming: {header['failure']} "
             "Resume from the last periodic checkpoint instead.")
-    sim = Simulation(Scene.from_dict(header["scene"]), **header["simulation"])
+    scene = _scene_class(header["scene_class"]).from_dict(
+        {**header["scene"], **data["scene_arrays"]})
+    sim = Simulation(scene, **header["simulation"])
     load_state(sim, data, path)
     sim.unrestored_observers = [] if observers else [e["name"] for e in data["observers"]]
     if not observers:
