@@ -275,10 +275,9 @@ def _open(path: Path) -> h5py.File:
 def read_checkpoint(path: str | os.PathLike) -> dict:
     """Everything in checkpoint ``path`` as host data: ``header`` (dict), ``t`` [s],
     ``dt`` [s], ``step``, ``wall_time`` [s], ``scene_arrays``, ``fluid`` and ``walls``
-    (field -> array, in
-    the saved particle order), ``neighbours``, ``state`` (name -> the ``state_dict`` of
-    that part: ``solver``, ...), ``observers`` (list),
-    ``checkpointer`` (dict or None)."""
+    (field -> array, in the saved particle order), ``neighbours``, ``state`` (name -> the
+    ``state_dict`` of that part: ``solver``, ...), ``observers`` (list), ``checkpointer``
+    (dict or None)."""
     with _open(Path(path)) as f:
         out = {"header": json.loads(f.attrs["header"]), "t": float(f.attrs["t"]),
                "dt": float(f.attrs["dt"]), "step": int(f.attrs["step"]),
