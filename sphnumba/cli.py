@@ -1,5 +1,5 @@
-"""The ``sphnumba`` command line: ``cases``, ``run``, ``export``, ``bench``, ``render``,
-``view``."""
+"""The ``sphnumba`` command line: ``cases``, ``run``, ``resume``, ``export``, ``bench``,
+``render``, ``view``."""
 
 from __future__ import annotations
 
@@ -45,6 +45,8 @@ def _writer(fmt: str, output: str, overwrite: bool):
 
 
 def _cmd_run(args) -> int:
+    from .checkpoint import check_checkpoint_paths
+    from .run_control import default_checkpoint_path
     from .scene.cases import CASES, make_case
     from .scene.files import Limits, RunSettings, check_scene_size, is_scene_file, load_scene_file
     from .simulation import Simulation
@@ -77,20 +79,38 @@ def _cmd_run(args) -> int:
         raise ValueError(f"unknown case {args.case!r}: give a scene file (.toml or .json) or "
                          f"one of {', '.join(CASES)}")
     writer = _writer(fmt, output, args.overwrite)  # checks the output before any work
+    ckpt = args.checkpoint or default_checkpoint_path(output)
+    check_checkpoint_paths(ckpt, args.overwrite)
     sim = Simulation(scene, **run.simulation_kwargs())
     sim.add_observer(writer, every_time=run.output_every)
+    # without --checkpoint-every, a checkpoint is written only on Ctrl-C or a failed step
+    sim.enable_checkpoints(ckpt, args.checkpoint_every, overwrite=args.overwrite)
     print(f"{args.case}: {sim.n_fluid} fluid + {sim.n_wall} wall particles, dx = {scene.dx:g} m, "
           f"{run.solver} on {run.backend} ({run.neighbours}, {sim.describe()['dtype']}), "
           f"c0 = {sim.c0:.3g} m/s -> {output}", file=sys.stderr)
+    return _run(sim, run.t_end, args.quiet, [writer])
+
+
+def _run(sim, t_end: float, quiet: bool, writers: list) -> int:
+    """Check the disk, run with Ctrl-C and write errors handled, close ``writers``."""
+    from .run_control import check_output_room, run_guarded
+
+    check_output_room(sim, t_end, sim.checkpointer)
     t0 = time.perf_counter()
     try:
-        sim.run(run.t_end, progress=not args.quiet)
+        run_guarded(sim, t_end, progress=not quiet)
     finally:
-        writer.close()
+        for writer in writers:
+            writer.close()
     wall = time.perf_counter() - t0
     ups = sim.n_fluid * sim.step_count / max(sim.wall_time, 1e-9)
+    frames = "; ".join(f"{getattr(w, 'frames', '?')} frames in {getattr(w, 'path', w)}"
+                       for w in writers)
+    ckpt = sim.checkpointer
+    saved = (f"; checkpoint {ckpt.path}" if ckpt is not None and ckpt.saved_step == sim.step_count
+             else "")
     print(f"done: {sim.step_count} steps to t = {sim.t:.4g} s in {wall:.1f} s "
-          f"({ups / 1e6:.2f} M particle-updates/s), {writer.frames} frames in {output}",
+          f"({ups / 1e6:.2f} M particle-updates/s), {frames or 'no frames'}{saved}",
           file=sys.stderr)
     return 0
 
@@ -106,6 +126,28 @@ def _cmd_export(args) -> int:
         out = export_pysph(args.file, args.out, overwrite=args.overwrite)
     print(f"{args.file} -> {out}", file=sys.stderr)
     return 0
+
+
+def _cmd_resume(args) -> int:
+    from .checkpoint import OBSERVER_TYPES, read_checkpoint, restore
+
+    lost = [e["name"] for e in read_checkpoint(args.checkpoint)["observers"]
+            if e["type"] not in OBSERVER_TYPES]
+    if lost:  # refused before restore touches the outputs
+        raise ValueError(f"cannot resume {args.checkpoint} from the command line: its "
+                         f"observers {', '.join(lost)} cannot be rebuilt from a checkpoint; "
+                         "resume it from a script (Simulation.resume) and add them again")
+    sim = restore(args.checkpoint)
+    if sim.checkpointer is None:  # a checkpoint written by Simulation.checkpoint
+        sim.enable_checkpoints(args.checkpoint, None, overwrite=True)
+    t_end = args.t_end if args.t_end is not None else sim.checkpointer.meta.get("t_end")
+    if t_end is None:
+        raise ValueError(f"{args.checkpoint} does not say until when the run goes; "
+                         "give --t-end")
+    print(f"resuming {args.checkpoint}: {sim.n_fluid} fluid + {sim.n_wall} wall particles at "
+          f"step {sim.step_count}, t = {sim.t:.6g} s, until t = {t_end:g} s", file=sys.stderr)
+    writers = [ob.fn for ob in sim._observers if callable(getattr(ob.fn, "close", None))]
+    return _run(sim, t_end, args.quiet, writers)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -147,9 +189,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seconds between frames (default 0.02)")
     r.add_argument("--max-particles", type=int, default=DEFAULT_LIMITS.max_particles,
                    help="refuse scenes with more particles (default %(default)s)")
-    r.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace an existing output and checkpoint")
+    r.add_argument("--checkpoint-every", type=float, default=None, metavar="T",
+                   help="write a checkpoint every T simulated seconds (and at the end)")
+    r.add_argument("--checkpoint", default=None, metavar="FILE",
+                   help="checkpoint file (default OUTPUT.ckpt.h5; also written on Ctrl-C)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_run)
+    rs = sub.add_parser("resume", help="continue a run from its checkpoint")
+    rs.add_argument("checkpoint", help="checkpoint file written by run --checkpoint-every")
+    rs.add_argument("--t-end", type=float, default=None,
+                    help="simulated time to reach [s] (default: the original run's)")
+    rs.add_argument("--quiet", action="store_true", help="no progress bar")
+    rs.set_defaults(func=_cmd_resume)
     e = sub.add_parser("export", help="convert a sphnumba HDF5 file to VTK or PySPH's layout")
     e.add_argument("file", help="sphnumba HDF5 results file")
     e.add_argument("--to", required=True, choices=["vtk", "pysph"],
@@ -173,9 +226,18 @@ def main(argv: list[str] | None = None) -> int:
 
         return bench_main(argv[1:])
     args = build_parser().parse_args(argv)
+    from .run_control import RunInterrupted
+
     try:
         return args.func(args)
-    except (ValueError, FileExistsError, FileNotFoundError, PermissionError, RuntimeError) as e:
+    except RunInterrupted as e:
+        print(f"sphnumba: {e}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print("sphnumba: aborted (Ctrl-C); frames and checkpoints written before are kept",
+              file=sys.stderr)
+        return 130
+    except (ValueError, OSError, RuntimeError) as e:
         print(f"sphnumba: error: {e}", file=sys.stderr)
         return 2
 
