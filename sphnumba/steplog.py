@@ -37,3 +37,15 @@ class StepLog:
         first = max(seen, self.count - self.capacity)
         idx = np.arange(first, self.count) % self.capacity
         return self._data[idx].copy()
+
+    def state_dict(self) -> dict:
+        """The buffer and its count (for checkpoints)."""
+        return {"count": self.count, "data": self._data.copy()}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore what ``state_dict`` returned."""
+        data = np.asarray(state["data"], dtype=float)
+        if data.shape != self._data.shape:
+            raise ValueError(f"step log of shape {data.shape}, expected {self._data.shape}")
+        self._data[...] = data
+        self.count = int(state["count"])

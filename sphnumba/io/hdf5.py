@@ -135,7 +135,7 @@ class HDF5Writer:
                         series[f"{key}/{name}"] = d.shape[0]
         return {"path": str(self.path.resolve()), "fields": list(self.fields),
                 "frames": self.frames, "last_step": self.last_step, "last_t": self.last_t,
-                "series": series}
+                "series": series, "steps_seen": self._steps_seen}
 
     @classmethod
     def from_state_dict(cls, state: dict) -> HDF5Writer:
@@ -148,6 +148,7 @@ class HDF5Writer:
                                     f"(it held {frames} frames)")
         w = cls(path, overwrite=True, fields=tuple(state["fields"]))
         w.frames, w.last_step, w.last_t = frames, state["last_step"], state["last_t"]
+        w._steps_seen = int(state.get("steps_seen", 0))
         if not path.exists():
             return w
         f = h5py.File(w.path, "r+", locking=False)
