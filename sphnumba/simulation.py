@@ -168,6 +168,14 @@ class Simulation:
         prm[P.NU] = sc.fluid.nu
         prm[P.EPS2] = 0.01 * sc.h**2
         prm[P.GX : P.GX + dim] = sc.gravity
+        prm[P.VORTEX_AZ] = 1.0
+        if sc.vortex is not None:
+            v = sc.vortex
+            prm[P.VORTEX_CX : P.VORTEX_CX + dim] = v.centre
+            if v.axis is not None:
+                prm[P.VORTEX_AX : P.VORTEX_AX + 3] = v.axis
+            prm[P.VORTEX_OMEGA] = v.strength if v.enabled else 0.0
+            prm[P.VORTEX_INV_R2] = 1.0 / v.radius**2
         self.prm_host = prm
         self.prm = be.asarray(prm.astype(dt))
         self.lo_dev = be.asarray(self.lo.astype(dt))
@@ -197,6 +205,28 @@ class Simulation:
             self.wall_start = be.asarray(np.zeros(1, np.int32))
             self.wall_count = be.asarray(np.zeros(1, np.int32))
         self.wall_args = (w["pos"], w["mass"], self.wall_start, self.wall_count)
+
+    def set_vortex(self, enabled: bool | None = None, strength: float | None = None) -> None:
+        """Switch the scene's vortex on or off, or change its angular velocity [1/s],
+        between steps (no recompilation: one small parameter copy)."""
+        v = self.scene.vortex
+        if v is None:
+            raise ValueError("this scene has no vortex: add one with Scene.set_vortex before "
+                             "building the Simulation")
+        if enabled is not None:
+            if not isinstance(enabled, bool):
+                raise ValueError(f"enabled must be True or False, got {enabled!r}")
+            v.enabled = enabled
+        if strength is not None:
+            if isinstance(strength, bool) or not isinstance(strength, (int, float)) \
+                    or not math.isfinite(strength):
+                raise ValueError(f"strength must be a finite angular velocity [1/s], "
+                                 f"got {strength!r}")
+            v.strength = float(strength)
+        self.prm_host[P.VORTEX_OMEGA] = v.strength if v.enabled else 0.0
+        self.be.copy_into(self.prm, self.prm_host.astype(self.dtype))
+        if self.fixed_dt is None:
+            self.dt = min(self.dt, self.solver.time_step(0.0, 0.0))
 
     # -- observers -------------------------------------------------------------------
     def add_observer(self, fn: Callable, every_steps: int | None = None,

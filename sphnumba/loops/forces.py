@@ -6,7 +6,8 @@ Signature::
     body(i, prm, pos, vel, rho, p, m, acc, gf, gi, rank, ca, cb, bpos, bpsi, bca, bcb, bpr2)
 
 Only the terms the scene needs are compiled (``pressure``, ``artificial``,
-``laminar``, ``has_boundary``, ``wall_viscosity``, ``gravity``); ``pressure=False``
+``laminar``, ``has_boundary``, ``wall_viscosity``, ``gravity``, ``vortex``);
+``pressure=False``
 gives the non-pressure accelerations that PCISPH and IISPH start from, and
 ``pressure=True`` with nothing else their pressure accelerations.
 
@@ -25,6 +26,7 @@ from .._jit import physics, typed
 from ..physics import params as P
 from ..physics.kernels import kernel_shape
 from ..physics.terms import make_terms
+from ..physics.vortex import make_vortex
 from .traversal import make_traversal
 
 
@@ -32,7 +34,7 @@ from .traversal import make_traversal
 def make_forces_body(
     dim: int, dtype: type, kernel: str, traversal: str, has_boundary: bool,
     pressure: bool, artificial: bool, laminar: bool, wall_viscosity: bool,
-    walls: str = "adami", gravity: bool = True,
+    walls: str = "adami", gravity: bool = True, vortex: bool = False,
 ):
     """Build the acceleration body for one feature set (see module docstring)."""
     g = kernel_shape(kernel, dim, dtype).g
@@ -52,6 +54,7 @@ def make_forces_body(
         raise ValueError(f"walls must be 'adami', 'mirror' or 'hydrostatic_mirror', "
                          f"got {walls!r}")
     mean = terms["mean"]
+    vortex_acc = make_vortex(dtype)
     (zero,) = typed(dtype, 0)
     three_d = dim == 3
 
@@ -76,6 +79,11 @@ def make_forces_body(
             ax = prm[P.GX]
             ay = prm[P.GY]
             az = prm[P.GZ]
+        if vortex:
+            vx, vy, vz = vortex_acc(prm, xi, yi, zi, ui, vi, wi)
+            ax += vx
+            ay += vy
+            az += vz
         for k in range(ncells):
             r = cell_rank_at(k, cx, cy, cz, gi, rank)
             j, stop = span(ca, cb, r)

@@ -145,6 +145,7 @@ class Scene:
     blocks: list[FluidBlock] = field(default_factory=list)
     tanks: list[BoxTank] = field(default_factory=list)
     name: str = "scene"
+    vortex: object | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.dim, numbers.Integral) or isinstance(self.dim, bool) \
@@ -167,6 +168,13 @@ class Scene:
             self.max_speed = _positive("Scene.max_speed", self.max_speed)
         if self.domain is not None:
             self.domain = self._box("Scene.domain", *self.domain)
+        if self.vortex is not None:
+            from .vortex import Vortex
+
+            if not isinstance(self.vortex, Vortex):
+                raise SceneError(f"Scene.vortex must be a Vortex (use Scene.set_vortex), got "
+                                 f"{type(self.vortex).__name__}")
+            self.vortex = self.vortex.checked(self.dim)
         blocks, tanks = list(self.blocks), list(self.tanks)
         self.blocks, self.tanks = [], []
         for b in blocks:
@@ -305,7 +313,21 @@ class Scene:
                        for i, b in enumerate(d.get("blocks", []))]
         d["tanks"] = [BoxTank(**_known_keys(f"Scene.tanks[{i}]", t, BoxTank))
                       for i, t in enumerate(d.get("tanks", []))]
+        if d.get("vortex") is not None:
+            from .vortex import Vortex
+
+            d["vortex"] = Vortex(**_known_keys("Scene.vortex", d["vortex"], Vortex))
         return cls(**d)
+
+    def set_vortex(self, centre, strength: float, radius: float, axis=None,
+                   enabled: bool = True) -> Scene:
+        """Add the vortex force field (see ``sphnumba.scene.vortex``): centre [m], angular
+        velocity ``strength`` [1/s], Gaussian radius [m], axis (3D), on or off at the start
+        (``Simulation.set_vortex`` switches it between steps)."""
+        from .vortex import Vortex
+
+        self.vortex = Vortex(centre, strength, radius, axis, enabled).checked(self.dim)
+        return self
 
     # -- particles -------------------------------------------------------------------
     def build(self, compressible: bool = True) -> BuiltScene:

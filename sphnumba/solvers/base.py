@@ -10,6 +10,7 @@ import math
 
 from ..loops.density import make_density_body, make_wall_pressure_body
 from ..loops.forces import make_forces_body
+from ..physics import params as P
 
 
 class Solver:
@@ -28,6 +29,8 @@ class Solver:
     warm_pressure = False
     #: solver options and their defaults
     defaults: dict = {}
+    #: boundary pressure of the iterative solvers' pressure acceleration
+    wall_model = "mirror"
 
     def __init__(self, sim, **options):
         unknown = sorted(set(options) - set(self.defaults))
@@ -77,17 +80,19 @@ class Solver:
         fl = s.scene.fluid
         body = make_forces_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
                                 f["has_boundary"], pressure, fl.alpha > 0, fl.nu > 0,
-                                f["has_boundary"] and fl.wall_alpha_value > 0, walls)
+                                f["has_boundary"] and fl.wall_alpha_value > 0, walls,
+                                vortex=s.scene.vortex is not None)
         return s.be.compile_body(body)
 
     def compile_pressure_acceleration(self):
         """The symmetric pressure acceleration alone (no gravity, no viscosity), with the
-        boundary pressure mirrored plus its hydrostatic difference (p_b = p_i - rho_i
-        g.(x_i - x_b)): what PCISPH and IISPH iterate on."""
+        boundary pressure of ``self.wall_model`` ("mirror": p_b = p_i;
+        "hydrostatic_mirror": p_b = p_i - rho_i g.(x_i - x_b)): what PCISPH and IISPH
+        iterate on."""
         f = self._features()
         body = make_forces_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
                                 f["has_boundary"], True, False, False, False,
-                                "hydrostatic_mirror", gravity=False)
+                                self.wall_model, gravity=False)
         return self.sim.be.compile_body(body)
 
     def density_pass(self, eos: bool = True) -> None:
@@ -164,6 +169,9 @@ class Solver:
         nu = self.effective_viscosity()
         if nu > 0:
             limits.append(0.125 * h * h / nu)
+        omega = abs(s.prm_host[P.VORTEX_OMEGA])
+        if omega > 0:  # the explicit vortex relaxation: |Omega| dt < 1
+            limits.append(0.5 / omega)
         return min(limits)
 
     def effective_viscosity(self) -> float:

@@ -23,6 +23,11 @@ class IISPH(IncompressibleSolver):
     name = "iisph"
     warm_pressure = True
     error_kind = "mean"
+    # plain mirroring: its derivative in p_i is exactly what a_ii assumes; the
+    # hydrostatic variant clamps p_b at free surfaces next to walls, where a_ii then
+    # overestimates the response and the Jacobi sweep became noisy (vmax 0.29 m/s in the
+    # 2D tank at rest against 0.06 m/s with plain mirroring)
+    wall_model = "mirror"
     defaults = {**IncompressibleSolver.defaults, "omega": 0.5, "warm_start": 0.5}
 
     @classmethod
