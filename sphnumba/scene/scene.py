@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,6 +18,15 @@ import numpy as np
 from ..physics.eos import hydrostatic_density
 from ..physics.kernels import KERNELS
 from .lattice import lattice_points, shell_points
+from .solids import (
+    Solid,
+    akinci_volumes,
+    fluid_near_samples,
+    load_surface,
+    rest_distance,
+    solid_bounds,
+    solid_samples,
+)
 
 SIDES = {
     2: ("x-", "x+", "y-", "y+"),
@@ -134,6 +144,7 @@ class Scene:
     blocks: list[FluidBlock] = field(default_factory=list)
     tanks: list[BoxTank] = field(default_factory=list)
     name: str = "scene"
+    solids: list[Solid] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.dim not in (2, 3):
@@ -155,12 +166,14 @@ class Scene:
             self.max_speed = _positive("Scene.max_speed", self.max_speed)
         if self.domain is not None:
             self.domain = self._box("Scene.domain", *self.domain)
-        blocks, tanks = list(self.blocks), list(self.tanks)
-        self.blocks, self.tanks = [], []
+        blocks, tanks, solids = list(self.blocks), list(self.tanks), list(self.solids)
+        self.blocks, self.tanks, self.solids = [], [], []
         for b in blocks:
             self.add_block(b)
         for t in tanks:
             self.add_tank(t)
+        for sol in solids:
+            self.add_solid(sol)
 
     # -- building ---------------------------------------------------------------
     def _box(self, name: str, lo, hi) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -198,6 +211,54 @@ class Scene:
         self.tanks.append(BoxTank(lo, hi, opened, layers))
         return self
 
+    def add_solid(self, mesh, translate=None, scale=1.0, rotate=(0.0, 0.0, 0.0),
+                  name: str | None = None, feature_angle: float = 30.0) -> Scene:
+        """Add a static solid from a mesh file (or a Solid); returns self.
+
+        mesh: a triangle surface (3D) or a polyline or planar triangle mesh in the x-y
+        plane (2D), in any format meshio reads; it is read and checked now (MeshError on
+        a bad mesh, see ``sphnumba.scene.mesh``). Each vertex x goes to
+        R (scale * x) + translate [m], R rotating by rotate = (rx, ry, rz) degrees about
+        x, then y, then z (2D: a number or (0, 0, rz)); scale: a number or one per axis.
+        The surface becomes one layer of boundary particles on it, about dx apart, with
+        Akinci volumes (``sphnumba.scene.solids``); fluid rests ``solid_standoff`` (about
+        1.3 dx) from them, so keep fluid blocks' faces solid_standoff - dx/2 from the
+        surface. feature_angle [deg]: sharper edges get their own row of particles.
+        """
+        if isinstance(mesh, dict):
+            mesh = Solid(**mesh)
+        if isinstance(mesh, Solid):
+            sol = mesh
+            translate, scale, rotate = sol.translate or None, sol.scale or 1.0, sol.rotate
+            name, feature_angle, mesh = sol.name, sol.feature_angle, sol.mesh
+        if not isinstance(mesh, (str, os.PathLike)):
+            raise SceneError(f"Scene.add_solid needs the path of a mesh file, got "
+                             f"{type(mesh).__name__}")
+        mesh = os.fspath(mesh)
+        dim = self.dim
+        translate = (0.0,) * dim if translate is None else _vec("Solid.translate", translate,
+                                                                 dim)
+        if isinstance(scale, (int, float)):
+            scale = (float(scale),) * dim
+        scale = _vec("Solid.scale", scale, dim)
+        if min(scale) <= 0:
+            raise SceneError(f"Solid.scale must be > 0 on every axis (no mirroring), got "
+                             f"{scale}")
+        if isinstance(rotate, (int, float)) and dim == 2:
+            rotate = (0.0, 0.0, float(rotate))
+        rotate = _vec("Solid.rotate", rotate, 3)
+        if dim == 2 and (rotate[0] != 0 or rotate[1] != 0):
+            raise SceneError(f"2D solids rotate about z only: pass rotate=rz or (0, 0, rz), "
+                             f"got {rotate}")
+        feature_angle = _positive("Solid.feature_angle", feature_angle)
+        if feature_angle >= 180:
+            raise SceneError(f"Solid.feature_angle must be below 180 degrees, got "
+                             f"{feature_angle}")
+        load_surface(mesh, dim)
+        name = os.path.splitext(os.path.basename(mesh))[0] if name is None else str(name)
+        self.solids.append(Solid(mesh, translate, scale, rotate, name, feature_angle))
+        return self
+
     def _side(self, s: str) -> str:
         up = "xyz"[self.dim - 1]
         s = SIDE_ALIASES.get(s, s)
@@ -220,6 +281,14 @@ class Scene:
         """Kernel support radius 2h [m]."""
         return 2.0 * self.h
 
+    @property
+    def solid_standoff(self) -> float:
+        """Distance [m] at which fluid rests from the one-layer surface of a solid (about
+        1.3 dx at h = 1.3 dx; see ``sphnumba.scene.solids.rest_distance``). Fluid must
+        start at least this far from a solid's particles: a fluid block's faces
+        solid_standoff - dx/2 from the surface."""
+        return rest_distance(self.kernel, self.dim, self.h_factor, self.dx)
+
     def default_layers(self) -> int:
         """Wall rows needed to fill the kernel support."""
         return max(1, math.ceil(self.support / self.dx - 1e-9))
@@ -231,6 +300,7 @@ class Scene:
         up = self.dim - 1
         top = max(b.hi[up] for b in self.blocks)
         bottoms = [b.lo[up] for b in self.blocks] + [t.lo[up] for t in self.tanks]
+        bottoms += [float(solid_bounds(s, self.dim)[0][up]) for s in self.solids]
         return top - min(bottoms)
 
     def speed_of_sound(self) -> float:
@@ -269,6 +339,12 @@ class Scene:
         for b in self.blocks:
             los.append(np.array(b.lo) - pad)
             his.append(np.array(b.hi) + pad)
+        for s in self.solids:
+            lo, hi = solid_bounds(s, self.dim)
+            hi = hi.copy()
+            hi[-1] += hi[-1] - lo[-1]  # room above, for fluid held in a mesh container
+            los.append(lo - pad)
+            his.append(hi + pad)
         if not los:
             raise SceneError("the scene is empty: add a fluid block (Scene.add_block)")
         return np.min(los, axis=0), np.max(his, axis=0)
@@ -285,6 +361,7 @@ class Scene:
         d["fluid"] = Fluid(**d.get("fluid", {}))
         d["blocks"] = [FluidBlock(**b) for b in d.get("blocks", [])]
         d["tanks"] = [BoxTank(**t) for t in d.get("tanks", [])]
+        d["solids"] = [Solid(**s) for s in d.get("solids", [])]
         return cls(**d)
 
     # -- particles -------------------------------------------------------------------
@@ -315,6 +392,9 @@ class Scene:
             for s in t.open:
                 closed["xyz".index(s[0]), 0 if s[1] == "-" else 1] = False
             walls.append(shell_points(t.lo, t.hi, dx, t.layers or self.default_layers(), closed))
+        n_tank = sum(w.shape[1] for w in walls)
+        samples = [solid_samples(s, dim, dx) for s in self.solids]
+        walls += samples
         bpos = np.concatenate(walls, axis=1) if walls else np.zeros((dim, 0))
         lo, hi = self.domain_box()
         for what, p in (("fluid", fpos), ("wall", bpos)):
@@ -326,9 +406,23 @@ class Scene:
                     f"{tuple(hi)} (first at {tuple(p[:, k])}); enlarge Scene.domain"
                 )
         _check_overlap(self)
+        gap = self.solid_standoff
+        for s, p in zip(self.solids, samples, strict=True):
+            n, first = fluid_near_samples(fpos, p, gap)
+            if n:
+                raise SceneError(
+                    f"{n} fluid particles start closer than Scene.solid_standoff = {gap:.4g} m "
+                    f"({gap / dx:.2f} dx) to the particles of solid {s.name!r} (first at "
+                    f"{first}), where the solid would blow them off; move the fluid block or "
+                    f"the solid so that the block's faces stay {gap - 0.5 * dx:.4g} m "
+                    "(solid_standoff - dx/2) or more from the solid's surface")
         # Tank walls continue the fluid lattice and fill the kernel support, so each wall
-        # particle stands for the lattice volume dx^d.
+        # particle stands for the lattice volume dx^d; a solid's single layer of surface
+        # particles gets Akinci volumes instead (sphnumba.scene.solids).
         bvol = np.full(bpos.shape[1], dx**dim)
+        if self.solids:
+            vol = akinci_volumes(bpos, lo, hi, self.kernel, self.h_factor, dx)
+            bvol[n_tank:] = vol[n_tank:]
         return BuiltScene(self, fpos, frho, frho * dx**dim, bpos, bvol, c0, lo, hi)
 
 
