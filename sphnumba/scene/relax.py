@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .poisson import EMPTY, cell_lists, neighbour_cell_key, slot
 
@@ -89,11 +89,11 @@ def project(px, py, pz, t, points, tris, nbr):
     return bx, by, bz, t
 
 
-@njit(parallel=True, cache=False)
-def _nearest_sample(cand, pos, cell, lo, keys, head, nxt, owner):
+@njit(cache=False)
+def _nearest_in_cells(cand, pos, cell, lo, keys, head, nxt, owner):
     """owner[c] = index of the sample nearest to candidate c within ``cell``, or -1."""
     inv = 1.0 / cell
-    for c in prange(cand.shape[0]):
+    for c in range(cand.shape[0]):
         x, y, z = cand[c, 0], cand[c, 1], cand[c, 2]
         cx = int(math.floor((x - lo[0]) * inv))
         cy = int(math.floor((y - lo[1]) * inv))
@@ -114,12 +114,69 @@ def _nearest_sample(cand, pos, cell, lo, keys, head, nxt, owner):
         owner[c] = who
 
 
-@njit(parallel=True, cache=False)
-def _move(pos, tri, moving, sums, counts, points, tris, nbr):
-    for i in prange(pos.shape[0]):
+@njit(cache=False)
+def _neighbour_lists(pos, cell, lo, keys, head, nxt):
+    """CSR lists (start, index) of the samples within ``cell`` of each sample, itself
+    included."""
+    n = pos.shape[0]
+    inv = 1.0 / cell
+    c2 = cell * cell
+    start = np.zeros(n + 1, np.int64)
+    for sweep in range(2):
+        if sweep == 1:
+            for i in range(n):
+                start[i + 1] += start[i]
+            index = np.empty(start[n], np.int64)
+            fill = start[:-1].copy()
+        for i in range(n):
+            x, y, z = pos[i, 0], pos[i, 1], pos[i, 2]
+            cx = int(math.floor((x - lo[0]) * inv))
+            cy = int(math.floor((y - lo[1]) * inv))
+            cz = int(math.floor((z - lo[2]) * inv))
+            for k in range(27):
+                s = slot(keys, neighbour_cell_key(cx, cy, cz, k))
+                if keys[s] == EMPTY:
+                    continue
+                j = head[s]
+                while j >= 0:
+                    if (x - pos[j, 0]) ** 2 + (y - pos[j, 1]) ** 2 + (z - pos[j, 2]) ** 2 < c2:
+                        if sweep == 0:
+                            start[i + 1] += 1
+                        else:
+                            index[fill[i]] = j
+                            fill[i] += 1
+                    j = nxt[j]
+    return start, index
+
+
+@njit(cache=False)
+def _lloyd_step(cand, owner, pos, tri, moving, start, index, points, tris, nbr):
+    """Give each candidate to the nearest of its previous owner's neighbours, then move
+    every free sample to the centroid of its candidates, projected onto the mesh."""
+    n = pos.shape[0]
+    sums = np.zeros((n, 3))
+    counts = np.zeros(n, np.int64)
+    for c in range(cand.shape[0]):
+        o = owner[c]
+        if o < 0:
+            continue
+        x, y, z = cand[c, 0], cand[c, 1], cand[c, 2]
+        best = np.inf
+        for k in range(start[o], start[o + 1]):
+            j = index[k]
+            d2 = (x - pos[j, 0]) ** 2 + (y - pos[j, 1]) ** 2 + (z - pos[j, 2]) ** 2
+            if d2 < best:
+                best = d2
+                owner[c] = j
+        o = owner[c]
+        sums[o, 0] += x
+        sums[o, 1] += y
+        sums[o, 2] += z
+        counts[o] += 1
+    for i in range(n):
         if moving[i] and counts[i] > 0:
             inv = 1.0 / counts[i]
-            x, y, z, t = project(sums[0, i] * inv, sums[1, i] * inv, sums[2, i] * inv, tri[i],
+            x, y, z, t = project(sums[i, 0] * inv, sums[i, 1] * inv, sums[i, 2] * inv, tri[i],
                                  points, tris, nbr)
             pos[i, 0] = x
             pos[i, 1] = y
@@ -131,21 +188,19 @@ def lloyd(pos: np.ndarray, tri: np.ndarray, moving: np.ndarray, cand: np.ndarray
           points: np.ndarray, tris: np.ndarray, nbr: np.ndarray, reach: float,
           iterations: int) -> tuple[np.ndarray, np.ndarray]:
     """Lloyd iterations (see the module docstring) of the ``moving`` samples (pos (n, 3)
-    [m] on triangles ``tri``) over the candidate points ``cand`` (k, 3) [m], each given to
-    its nearest sample within ``reach`` [m]. Returns the new (pos, tri)."""
+    [m] on triangles ``tri``) over the candidate points ``cand`` (k, 3) [m], each given
+    to its nearest sample within ``reach`` [m] (a candidate farther from every sample is
+    ignored). Returns the new (pos, tri)."""
     pos = np.ascontiguousarray(pos, dtype=np.float64).copy()
     tri = np.ascontiguousarray(tri, dtype=np.int64).copy()
     moving = np.ascontiguousarray(moving, dtype=np.bool_)
     cand = np.ascontiguousarray(cand, dtype=np.float64)
     owner = np.empty(cand.shape[0], np.int64)
-    n = pos.shape[0]
-    lo = None
+    lo, keys, head, nxt = cell_lists(pos, reach)
+    _nearest_in_cells(cand, pos, float(reach), lo, keys, head, nxt, owner)
     for _ in range(iterations):
-        lo, keys, head, nxt = cell_lists(pos, reach, lo)
-        _nearest_sample(cand, pos, float(reach), lo, keys, head, nxt, owner)
-        got = owner >= 0
-        w = owner[got]
-        counts = np.bincount(w, minlength=n).astype(np.float64)
-        sums = np.stack([np.bincount(w, weights=cand[got, a], minlength=n) for a in range(3)])
-        _move(pos, tri, moving, sums, counts, points, tris, nbr)
+        # a candidate's nearest sample lies within 2 reach of its previous owner
+        lo, keys, head, nxt = cell_lists(pos, 2 * reach, lo)
+        start, index = _neighbour_lists(pos, 2 * reach, lo, keys, head, nxt)
+        _lloyd_step(cand, owner, pos, tri, moving, start, index, points, tris, nbr)
     return pos, tri
