@@ -1,5 +1,8 @@
 """Scene description: what a case needs (geometry, material, forces)."""
 
+from .mesh import MeshError
 from .scene import BoxTank, Fluid, FluidBlock, Scene, SceneError
+from .solids import Solid, data_mesh
 
-__all__ = ["Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError"]
+__all__ = ["Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError", "Solid", "MeshError",
+           "data_mesh"]

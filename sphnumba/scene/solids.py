@@ -167,3 +167,15 @@ def rest_distance(kernel: str, dim: int, h_factor: float, dx: float) -> float:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if K(mid) / k0 > lacking else (lo, mid)
     return 0.5 * (lo + hi) * dx
+
+
+DATA_MESHES = ("sphere.obj", "cube.obj", "plate.obj", "circle.vtk", "square.vtk")
+
+
+def data_mesh(name: str) -> str:
+    """Path of a mesh shipped with sphnumba (see sphnumba/data/meshes/generate.py):
+    sphere.obj, cube.obj (unit size, centred), plate.obj (1 x 1 x 0.01), and the 2D
+    circle.vtk and square.vtk (unit size, centred)."""
+    if name not in DATA_MESHES:
+        raise ValueError(f"unknown shipped mesh {name!r}; available: {', '.join(DATA_MESHES)}")
+    return os.path.join(os.path.dirname(os.path.dirname(__file__)), "data", "meshes", name)
