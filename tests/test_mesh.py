@@ -81,13 +81,17 @@ def meshes(tmp_path_factory):
         "cube.obj": write(d / "cube.obj", *pv_faces(cube)),
         "sphere.ply": write(d / "sphere.ply", *pv_faces(sphere.triangulate())),
         "thin-plate.ply": write(d / "thin-plate.ply", *pv_faces(plate)),
+        "sheet.obj": write(d / "sheet.obj", *pv_faces(pv.Plane(i_size=1.0, j_size=1.0,
+                                                                i_resolution=7,
+                                                                j_resolution=3))),
     }
 
 
-@pytest.mark.parametrize("name", ["sphere.stl", "cube.obj", "sphere.ply", "thin-plate.ply"])
+@pytest.mark.parametrize("name", ["sphere.stl", "cube.obj", "sphere.ply", "thin-plate.ply",
+                                  "sheet.obj"])
 def test_samples_cover_the_surface_without_gaps_or_clumps(meshes, name, rng):
     surf = read_mesh(meshes[name])
-    assert surf.closed and surf.oriented
+    assert surf.closed == (name != "sheet.obj") and surf.oriented
     s = solid_samples(Solid(meshes[name], (0.0,) * 3, (1.0,) * 3), 3, DX).T
     # every point of the surface within 0.75 dx of a sample (no gap wider than 1.5 dx),
     # checked on 400 random points per dx^2
@@ -105,6 +109,9 @@ def test_samples_cover_the_surface_without_gaps_or_clumps(meshes, name, rng):
     elif name == "cube.obj":
         assert np.allclose(np.abs(s).max(axis=1), 0.5, atol=1e-7)
         area = 6.0
+    elif name == "sheet.obj":  # an open square: its rim is sampled like a sharp edge
+        assert np.all(s[:, 2] == 0) and np.all(np.abs(s[:, :2]) <= 0.5 + 1e-7)
+        area = 1.0
     else:
         half = np.array([0.5, 0.5, 0.2 * DX])
         assert np.allclose(np.max(np.abs(s) / half, axis=1), 1.0, atol=1e-5)
@@ -123,6 +130,27 @@ def test_sharp_edges_and_corners_carry_samples(meshes):
                 & (s[:, 0] > 0) & (s[:, 1] > 0)]
     z = np.sort(on_edge[:, 2])
     assert np.allclose(np.diff(z), DX, rtol=1e-9)
+
+
+@pytest.mark.parametrize("shape", ["circle", "thin-rectangle", "segment"])
+def test_2d_outlines_are_covered_without_clumps(shape, rng):
+    from sphnumba.scene.sampling import sample_outline
+
+    if shape == "circle":
+        th = np.linspace(0, 2 * np.pi, 91)[:-1]
+        p = 0.5 * np.stack([np.cos(th), np.sin(th)], axis=1)
+    elif shape == "thin-rectangle":  # 0.3 dx thick: its long sides share one row
+        p = np.array([[0, 0], [1.03, 0], [1.03, 0.3 * DX], [0, 0.3 * DX]])
+    else:
+        p = np.array([[0.0, 0.0], [1.01, 0.0]])
+    n = len(p)
+    seg = np.stack([np.arange(n), (np.arange(n) + 1) % n], axis=1)[: n if n > 2 else 1]
+    s = sample_outline(p, seg, DX)
+    t = rng.random(20_000)
+    k = rng.integers(0, len(seg), t.size)
+    probe = p[seg[k, 0]] + t[:, None] * (p[seg[k, 1]] - p[seg[k, 0]])
+    assert nearest_distance(probe, s, 2 * DX).max() < 0.75 * DX
+    assert min_pair_distance(s) >= 0.6 * DX * (1 - 1e-9)
 
 
 def test_nearest_distance_matches_brute_force(rng):
@@ -336,19 +364,20 @@ def test_fluid_too_close_to_a_solid_is_refused(tmp_path):
         s.build()
 
 
-def test_3d_solid_in_a_tank_builds(meshes):
+def test_3d_sphere_in_a_tank_builds(meshes):
     dx = 0.1
     s = sph.Scene(dim=3, dx=dx)
     s.add_tank(lo=(-1.0, -1.0, 0.0), hi=(1.0, 1.0, 2.0))
     s.add_solid(meshes["sphere.stl"], translate=(0.0, 0.0, 0.8), scale=0.8)
     s.add_block(lo=(-1.0, -1.0, 0.0), hi=(1.0, 1.0, 0.3))
     b = s.build()
-    n_solid = b.n_wall - int(np.sum(b.wall_vol == dx**3))
-    assert n_solid == solid_samples(s.solids[0], 3, dx).shape[1]
-    v = b.wall_vol[b.wall_vol != dx**3]
+    n_solid = solid_samples(s.solids[0], 3, dx).shape[1]
+    assert np.all(b.wall_vol[:-n_solid] == dx**3)
+    v = b.wall_vol[-n_solid:]
     # one layer of samples about dx apart: each stands for more than dx^3 (it lacks the
-    # layers behind it) but less than the 1 / (sum over its own plane) of a flat sheet
+    # layers behind it), and a sphere's samples all see about the same neighbourhood
     assert np.all(v > dx**3) and np.all(v < 4 * dx**3)
+    assert v.std() < 0.1 * v.mean()
 
 
 # -- runs ----------------------------------------------------------------------------------------
@@ -444,3 +473,23 @@ def test_shipped_meshes_are_closed_and_unit_sized():
         assert np.allclose(size[:2], 1.0, atol=1e-3), name
     with pytest.raises(ValueError, match="unknown shipped mesh 'teapot.obj'"):
         data_mesh("teapot.obj")
+
+
+def test_3d_water_rests_on_a_shipped_plate_mesh():
+    """A 3D block of water (0.3 x 0.3 x 0.15 m, dx = 0.05 m) falls 0.1 m onto
+    plate.obj scaled to one spacing thick and spanning a tank; none gets below its top."""
+    from sphnumba.scene import data_mesh
+
+    dx, W, zp = 0.05, 0.3, 0.2
+    s = sph.Scene(dim=3, dx=dx, fluid=sph.Fluid(alpha=0.02))
+    s.add_tank(lo=(0, 0, 0), hi=(W, W, 0.8))
+    s.add_solid(data_mesh("plate.obj"), translate=(W / 2, W / 2, zp), scale=(W, W, dx / 0.01))
+    s.add_block(lo=(0, 0, 0.35), hi=(W, W, 0.5))
+    sim = sph.Simulation(s, solver="wcsph", backend="cpu")
+    top = zp + dx / 2
+    lowest = []
+    for t in np.arange(0.05, 0.3 + 1e-9, 0.05):
+        sim.run(t)
+        lowest.append(sim.fields()["pos"][2].min())
+    assert min(lowest) > top
+    assert lowest[-1] < top + 2 * dx  # it came down onto the plate
