@@ -1,25 +1,25 @@
 """Even sampling of surfaces (3D triangle meshes) and outlines (2D polylines) into points.
 
-Method (a maximal Poisson-disk sampling that puts sharp features first):
+Surfaces (``sample_surface``), distances in units of the spacing dx:
 
-1. Feature lines: mesh edges whose dihedral angle exceeds ``feature_angle`` (and the rim
-   of an open surface; in 2D every segment) are joined into chains that break at corners
-   (where the line ends, branches or turns by more than ``feature_angle``). Each chain
-   gets its corners and points evenly spaced along its arc length, round(L / spacing)
-   intervals, so sharp edges carry a regular row of samples.
-2. Candidates: points every ``CANDIDATE_STEP * spacing`` along the feature lines and on
-   a jittered square grid of that step on every triangle (plus along its edges), so that
-   every point of the surface lies within that step of a candidate.
-3. Greedy acceptance in priority order (corners, even chain points, then the remaining
-   line candidates and the face candidates in random order): a candidate is kept if no
-   kept point lies within ``MIN_DISTANCE * spacing``. The result is maximal: every
-   candidate, hence every surface point, lies within about that distance (plus the
-   candidate step) of a sample, and no two samples are closer than it, whatever the
-   thickness of the part or the sharpness of its edges (the two faces of a plate thinner
-   than that distance share one sheet of samples).
+1. Feature lines: mesh edges whose dihedral angle exceeds ``feature_angle`` and the rim
+   of an open surface are joined into chains that break at corners (where a line ends,
+   branches or turns by more than ``feature_angle``). Each chain gets its corners and
+   round(L / dx) even intervals, so sharp edges carry a regular row of samples.
+2. A maximal Poisson-disk set at FIRST_DISTANCE from candidates LLOYD_STEP apart on the
+   triangles and their edges: the feature rows first, the rest in random order, visited
+   tile by tile (``poisson.local_random_order``).
+3. LLOYD_ITERATIONS discrete Lloyd steps for the samples off the feature lines
+   (``relax.lloyd``), which spread them towards a near-hexagonal arrangement.
+4. Samples closer than MIN_DISTANCE are dropped (feature rows win), then every hole wider
+   than FILL_DISTANCE is filled from candidates CANDIDATE_STEP apart. Hence no two
+   samples are closer than MIN_DISTANCE and every surface point lies within
+   FILL_DISTANCE + CANDIDATE_STEP / sqrt(2) of one, whatever the thickness of a part or
+   the sharpness of its edges (the two faces of a plate thinner than MIN_DISTANCE share
+   one sheet of samples).
 
-Cell lists of the kept points live in an open-addressing hash of their cells, so memory
-follows the surface, not its bounding box. Set-up code: numba loops, serial.
+Outlines (``sample_outline``): corners, even points along each piece between them, then
+gaps filled from dense candidates, all kept LINE_DISTANCE apart.
 """
 
 from __future__ import annotations
