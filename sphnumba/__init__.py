@@ -11,7 +11,7 @@ _import_guard.install()
 from .io.hdf5 import HDF5Writer, Results, load
 from .io.pysph import PySPHWriter, scene_from_pysph
 from .io.vtk import VTKWriter
-from .scene import BoxTank, Fluid, FluidBlock, ParticleScene, Scene, SceneError
+from .scene import BoxTank, Fluid, FluidBlock, MeshError, ParticleScene, Scene, SceneError, Solid
 from .scene.cases import CASES, make_case
 from .scene.files import RunSettings, SceneFileError, load_scene_file, save_scene_file
 from .simulation import Simulation, SimulationError
@@ -19,7 +19,8 @@ from .simulation import Simulation, SimulationError
 __version__ = "0.1.0"
 
 __all__ = [
-    "Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError", "ParticleScene",
+    "Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError", "ParticleScene", "Solid",
+    "MeshError",
     "Simulation", "SimulationError", "HDF5Writer", "Results", "load",
     "VTKWriter", "PySPHWriter", "scene_from_pysph",
     "CASES", "make_case", "load_scene_file", "save_scene_file", "RunSettings",

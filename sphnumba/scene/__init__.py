@@ -1,6 +1,9 @@
 """Scene description: what a case needs (geometry, material, forces)."""
 
+from .mesh import MeshError
 from .particles import ParticleScene
 from .scene import BoxTank, Fluid, FluidBlock, Scene, SceneError
+from .solids import Solid, data_mesh
 
-__all__ = ["Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError", "ParticleScene"]
+__all__ = ["Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError", "ParticleScene", "Solid",
+           "MeshError", "data_mesh"]
