@@ -92,3 +92,20 @@ def test_scene_without_vortex_compiles_no_vortex_code():
     plain = sim.be.compile_body(make_forces_body(*args, vortex=False))
     assert sim.solver.forces is plain
     assert sim.be.compile_body(make_forces_body(*args, vortex=True)) is not plain
+
+
+def test_scene_file_round_trip_with_a_solid_and_a_vortex(tmp_path):
+    from sphnumba.scene import data_mesh
+
+    sc = s.Scene(dim=3, dx=0.1)
+    sc.add_tank(lo=(0, 0, 0), hi=(1, 1, 1))
+    sc.add_block(lo=(0, 0, 0), hi=(0.3, 1, 0.5))
+    sc.add_solid(data_mesh("sphere.obj"), translate=(0.6, 0.5, 0.3), scale=0.15)
+    sc.set_vortex(centre=(0.5, 0.5, 0.5), strength=-1.5, radius=0.2, axis=(1, 0, 1))
+    path = tmp_path / "scene.toml"
+    s.save_scene_file(path, sc, s.RunSettings(t_end=0.1))
+    back = s.load_scene_file(path).scene
+    assert back.vortex == sc.vortex
+    a, b = sc.build(), back.build()
+    np.testing.assert_array_equal(a.wall_pos, b.wall_pos)
+    np.testing.assert_array_equal(a.wall_vol, b.wall_vol)

@@ -52,6 +52,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..backends import BACKENDS
 from ..neighbours.grid import STRATEGIES
 from ..physics.kernels import KERNELS
@@ -577,9 +579,17 @@ def _feature_data(scene: Scene, base: Path) -> dict:
         if not isinstance(mesh, (str, os.PathLike)):
             raise SceneError(f"cannot write solids[{i}]: its mesh is a {type(mesh).__name__}, "
                              "not a file path; add the solid from a mesh file")
-        solids.append(dict(mesh=_rel(os.fspath(mesh), base),
-                           translate=[float(x) for x in s.translate], scale=float(s.scale),
-                           rotate=[float(x) for x in s.rotate], name=str(s.name)))
+        scale = [float(x) for x in np.atleast_1d(s.scale)]
+        if len(set(scale)) > 1:
+            raise SceneError(f"cannot write solids[{i}]: scene files take one scale factor, "
+                             f"this solid is scaled by {scale} per axis")
+        entry = dict(mesh=_rel(os.fspath(mesh), base), scale=scale[0] if scale else 1.0,
+                     rotate=[float(x) for x in s.rotate])
+        if len(s.translate):
+            entry["translate"] = [float(x) for x in s.translate]
+        if s.name is not None:
+            entry["name"] = str(s.name)
+        solids.append(entry)
     if solids:
         out["solids"] = solids
     v = getattr(scene, "vortex", None)
