@@ -105,7 +105,10 @@ def test_scene_file_round_trip_with_a_solid_and_a_vortex(tmp_path):
     path = tmp_path / "scene.toml"
     s.save_scene_file(path, sc, s.RunSettings(t_end=0.1))
     back = s.load_scene_file(path).scene
-    assert back.vortex == sc.vortex
+    v, w = back.vortex, sc.vortex
+    assert (v.centre, v.strength, v.radius, v.enabled) == (w.centre, w.strength, w.radius,
+                                                           w.enabled)
+    np.testing.assert_allclose(v.axis, w.axis, rtol=1e-15)  # renormalised on reading
     a, b = sc.build(), back.build()
     np.testing.assert_array_equal(a.wall_pos, b.wall_pos)
     np.testing.assert_array_equal(a.wall_vol, b.wall_vol)
