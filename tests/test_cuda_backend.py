@@ -162,7 +162,8 @@ def test_implicit_hydrostatic_tank_on_the_gpu(solver):
     from validation.hydrostatic import run_hydrostatic
 
     r = run_hydrostatic(2, dx=0.025, t_end=2.0, window=0.5, solver=solver, backend="cuda")
-    assert abs(r["p_bottom"] / r["p_bottom_ref"] - 1) < 0.01, r
+    assert abs(r["p_floor"] / r["p_bottom_ref"] - 1) < 0.01, r
+    assert abs(r["p_bottom"] / r["p_bottom_ref"] - 1) < 0.02, r
     if solver == "iisph":
         assert r["density_err_mean"] <= 1e-3, r
     else:

@@ -92,7 +92,7 @@ class _Launcher:
         if n <= 0:
             return
         nb = _blocks(n)
-        if self._fast is not None:
+        if self._fast is not None and fast_launch.ENABLED:
             try:
                 self._fast(nb, (n, *args))
                 return
@@ -103,7 +103,7 @@ class _Launcher:
         if k is None:
             k = self._configured[nb] = self.kernel[nb, TPB]
         k(n, *args)
-        if self._try_fast:
+        if self._try_fast and fast_launch.ENABLED:
             self._try_fast = False
             try:
                 self._fast = fast_launch.FastLaunch(self.kernel, TPB)

@@ -10,8 +10,9 @@ cached); scalars are converted on every call. The launch itself goes through
 cuda.core's ``launch``, as numba-cuda's own.
 
 Used only for a kernel with exactly one compiled overload, no debug mode and no
-argument extensions, after a first launch through numba-cuda; any failure turns
-the fast path off for that kernel and falls back. ``SPHNUMBA_FAST_LAUNCH=0`` turns
+argument extensions, after a first launch through numba-cuda; an argument of another
+type than that overload's (a second signature) or any other failure turns the fast
+path off for that kernel and falls back to numba-cuda's dispatch. ``SPHNUMBA_FAST_LAUNCH=0`` turns
 it off everywhere.
 """
 
@@ -19,6 +20,8 @@ from __future__ import annotations
 
 import ctypes
 import os
+
+import numpy as np
 
 ENABLED = os.environ.get("SPHNUMBA_FAST_LAUNCH", "1") != "0"
 _MAX_CACHED = 64
@@ -48,19 +51,30 @@ class FastLaunch:
         self._tpb = tpb
         self._configs: dict[int, object] = {}
         self._arrays: dict[int, tuple] = {}
-        conv = []
+        from numba.cuda.np.numpy_support import as_dtype
+
+        conv, scalar_types, array_types = [], [], []
         for ty in kern.argument_types:
             if isinstance(ty, types.Array):
                 conv.append(None)
-            elif ty == types.float32:
+                scalar_types.append(None)
+                array_types.append((as_dtype(ty.dtype), ty.ndim))
+                continue
+            array_types.append(None)
+            if ty == types.float32:
                 conv.append(ctypes.c_float)
+                scalar_types.append((np.float32,))
             elif ty == types.float64:
                 conv.append(ctypes.c_double)
+                scalar_types.append((np.float64, float))
             elif isinstance(ty, types.Integer):
                 conv.append(getattr(ctypes, f"c_{ty}"))
+                scalar_types.append((int, np.integer))
             else:
                 raise FastPathUnavailable(f"argument type {ty}")
         self._conv = conv
+        self._scalar_types = scalar_types
+        self._array_types = array_types
 
     def _config(self, nb: int):
         cfg = self._configs.get(nb)
@@ -74,12 +88,16 @@ class FastLaunch:
                                                    shmem_size=0, **coop)
         return cfg
 
-    def _array_params(self, ty, a) -> list:
+    def _array_params(self, k: int, ty, a) -> list:
         hit = self._arrays.get(id(a))
         if hit is not None and hit[0] is a:
             return hit[1]
         if not isinstance(a, self._device_array):
             raise FastPathUnavailable("a host array (numba-cuda would copy it)")
+        if (a.dtype, a.ndim) != self._array_types[k]:
+            # another signature than the one compiled: numba-cuda must dispatch it
+            raise FastPathUnavailable(f"argument {k}: {a.dtype} {a.ndim}-D, compiled for "
+                                      f"{self._array_types[k]}")
         params: list = []
         self._kern._prepare_args(ty, a, self._stream, [], params)
         if len(self._arrays) >= _MAX_CACHED:
@@ -91,9 +109,13 @@ class FastLaunch:
         from cuda.core import launch
 
         params: list = []
-        for ty, conv, a in zip(self._kern.argument_types, self._conv, args, strict=True):
+        for k, (ty, conv, a) in enumerate(zip(self._kern.argument_types, self._conv, args,
+                                              strict=True)):
             if conv is None:
-                params.extend(self._array_params(ty, a))
+                params.extend(self._array_params(k, ty, a))
             else:
+                if not isinstance(a, self._scalar_types[k]) or isinstance(a, bool):
+                    raise FastPathUnavailable(f"argument {k}: {type(a).__name__}, compiled "
+                                              f"for {ty}")
                 params.append(conv(a))
         launch(self._stream, self._config(nb), self._cu, *params)

@@ -8,8 +8,9 @@ from .._jit import physics, typed
 
 
 @cache
-def make_add_body(dim: int):
-    """a += b, signature ``(i, a, b)``."""
+def make_add_body(dim: int, dtype: type):
+    """a += b, signature ``(i, a, b)`` (one body per dtype, so that each compiled
+    kernel has a single signature)."""
 
     @physics
     def add(i, a, b):

@@ -27,8 +27,8 @@ from .traversal import make_traversal
 
 
 @cache
-def make_predict_positions_body(dim: int):
-    """x* = x + dt (v + dt (a_adv + a_p)) [m] into ``pos_pred``."""
+def make_predict_positions_body(dim: int, dtype: type):
+    """x* = x + dt (v + dt (a_adv + a_p)) [m] into ``pos_pred`` (one body per dtype)."""
 
     @physics
     def predict_positions(i, dt, pos, vel, acc, acc_p, pos_pred):

@@ -45,7 +45,7 @@ class IncompressibleSolver(Solver):
         self.normalise = self.compile_density(normalise=True, eos=False) if sim.shepard else None
         self.nonpressure = self.compile_forces(pressure=False)
         self.pressure_acc = self.compile_pressure_acceleration()
-        self.add = be.compile_body(make_add_body(sim.dim))
+        self.add = be.compile_body(make_add_body(sim.dim, sim.dtype))
         self.acc_p = be.asarray(np.zeros((sim.dim, f.n), dtype=sim.dtype))
         self.p_new = be.asarray(np.zeros(f.n, dtype=sim.dtype))
         self.err = be.asarray(np.zeros(f.n, dtype=sim.dtype))

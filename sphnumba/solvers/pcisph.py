@@ -52,7 +52,7 @@ class PCISPH(IncompressibleSolver):
         super().__init__(sim, **options)
         feat = self._features()
         be, dim = sim.be, sim.dim
-        self.predict_positions = be.compile_body(make_predict_positions_body(dim))
+        self.predict_positions = be.compile_body(make_predict_positions_body(dim, sim.dtype))
         self.correct = be.compile_body(make_pcisph_correct_body(
             dim, feat["dtype"], feat["kernel"], feat["traversal"], feat["has_boundary"]))
         self.zero = be.compile_body(make_zero_body(dim, sim.dtype))
