@@ -1,0 +1,84 @@
+"""Pressure solvers on the CPU: WCSPH, PCISPH and IISPH on SPlisHSPlasH's dam break, and
+SPlisHSPlasH's own PCISPH and IISPH measured in the same run.
+
+    python benchmarks/solver_tables.py [--stop-at 0.3] [--out docs/bench-solvers-cpu.json]
+
+Each of our rows is a whole run to ``--stop-at`` simulated seconds after a first step
+that compiles the kernels: steps, mean dt, mean iterations per step, microseconds per
+fluid particle-step and wall seconds per simulated second. The peer's rows come from
+``benchmarks/peers/splishsplash_dambreak.py`` (same scene, same tolerance 0.1 %, 2
+threads; its boundaries are volume maps or Akinci particles, ours three rows of
+lattice wall particles).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+from cpu_tables import peer_splishsplash  # noqa: E402  (benchmarks/ is the script's folder)
+
+import sphnumba as s
+from sphnumba.bench import dx_for, machine
+
+
+def ours(solver: str, n: float, stop_at: float, **options) -> dict:
+    """One whole run of our ``solver`` on the SPlisHSPlasH dam break."""
+    sc = s.make_case("splishsplash-dam-break-3d", dx=dx_for("splishsplash-dam-break-3d", n))
+    sim = s.Simulation(sc, solver=solver, max_dt=5e-3 if solver != "wcsph" else 1e-2,
+                       solver_options=options or None)
+    sim.step()  # compiles
+    t0, steps0, t_sim0 = time.perf_counter(), sim.step_count, sim.t
+    its = []
+    sim.add_observer(lambda x: its.append(x.diagnostics.get("iterations", 0)), every_steps=1)
+    sim.run(stop_at)
+    wall = time.perf_counter() - t0
+    steps = sim.step_count - steps0
+    return {"code": "sphnumba", "solver": solver, "n_fluid": sim.n_fluid, "n_wall": sim.n_wall,
+            "steps": steps, "mean_dt": (sim.t - t_sim0) / steps,
+            "iterations": float(np.mean(its[1:])) if len(its) > 1 else 0.0,
+            "us_per_particle_step": wall * 1e6 / (steps * sim.n_fluid),
+            "s_per_sim_s": wall / (sim.t - t_sim0), "unconverged_steps":
+            getattr(sim.solver, "unconverged_steps", 0)}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--stop-at", type=float, default=0.3)
+    ap.add_argument("--sizes", type=float, nargs="+", default=[32768])
+    ap.add_argument("--no-peer", action="store_true")
+    ap.add_argument("--out", default=None)
+    a = ap.parse_args()
+    rows = []
+    for n in a.sizes:
+        for solver in ("wcsph", "pcisph", "iisph"):
+            opts = {"max_error": 1e-3} if solver == "pcisph" else {}
+            rows.append(ours(solver, n, a.stop_at, **opts))
+            print(json.dumps(rows[-1]), flush=True)
+    if not a.no_peer:
+        for method in ("pcisph", "iisph"):
+            p = peer_splishsplash(method, 2, a.stop_at)
+            if p:
+                its = p.get("iterations_per_step") or {}
+                rows.append(dict(p, code="SPlisHSPlasH", solver=method,
+                                 iterations=float(next(iter(its.values()), 0.0)),
+                                 mean_dt=p["sim_time"] / max(p["steps"], 1),
+                                 s_per_sim_s=p.get("wall_s", 0.0) / max(p["sim_time"], 1e-12)))
+                print(json.dumps(rows[-1]), flush=True)
+    print("| code | solver | fluid particles | steps | mean dt [s] | iterations | "
+          "us per particle-step | s per simulated s |\n|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['code']} | {r['solver']} | {r['n_fluid']} | {r['steps']} | "
+              f"{r['mean_dt']:.2e} | "
+              f"{r.get('iterations') or 0:.2f} | {r['us_per_particle_step']:.2f} | "
+              f"{r.get('s_per_sim_s', 0) or 0:.1f} |")
+    if a.out:
+        with open(a.out, "w") as fh:
+            json.dump({"machine": machine(), "rows": rows}, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
