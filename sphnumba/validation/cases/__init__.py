@@ -1,0 +1,1 @@
+"""Validation cases, one module each; a module contributes the tuple ``CASES``."""

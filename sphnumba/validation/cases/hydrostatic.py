@@ -1,0 +1,187 @@
+"""Hydrostatic tank, 2D and 3D: water at rest must carry p(y) = rho0 g (H - y).
+
+Reference (analytic): with the lattice masses m_i, the pressure that holds the column
+up is its weight over the floor area, p_b = g sum(m) / W^(d-1), and p(y) = p_b - rho0 g y
+below the surface; the matching density is the Tait inverse of p(y). Every number is
+averaged over the frames (every 0.05 s) of the last ``window`` seconds, after the
+start-up has settled.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import sphnumba as s
+
+from ...physics.eos import hydrostatic_density
+from ...probes import wall_pressure_at
+from ...scene.cases import H_TANK
+from ..case import Case, Metric, Plot, Series
+from ..measure import finish, timed_run
+
+WIDTH = 1.0  # the tank is 1 m wide (1 x 1 m in 3D)
+FRAME = 0.05  # s between samples
+
+DESCRIPTION = """\
+Water H = 1 m deep at rest in an open tank 1 m wide (1 x 1 m in 3D), started from the
+hydrostatic density, WCSPH with artificial viscosity alpha = 0.25 (the case's default).
+Measured over the frames of the last part of the run (2D: t = 1.5 .. 2 s; 3D: 0.7 .. 1 s):
+
+- floor pressure: the wall pressure probe (`sphnumba.probes`, Adami extrapolation,
+  carried from the first wall row to the floor face) averaged over the floor away from
+  the corners (2h), relative to p_b = g sum(m) / W^(d-1);
+- bottom pressure (fit): a linear fit of the fluid pressure against height, between 2h
+  above the floor and 3h below the surface, extrapolated to the floor;
+- profile: RMS error of the time-averaged particle pressures against p_b - rho0 g y,
+  over rho0 g H, over all particles and over the interior (2h above the floor to 3h
+  below the surface);
+- density: RMS of rho / rho_ref(y) - 1 over the interior particles, per frame;
+- velocity noise: RMS particle speed over sqrt(g H), per frame; kinetic energy over the
+  potential energy m g H / 2 of the column.
+"""
+
+BASIS_PRESSURE = (
+    "analytic reference (no scatter); 1 % of rho0 g H is the accuracy a weakly "
+    "compressible model promises when c0 = 10 u_max lets density vary by about 1 %")
+BASIS_DENSITY = (
+    "the density change that shifts the pressure by 1 % of rho0 g H under the Tait "
+    "equation: 0.01 g H / c0^2 with c0 = 10 sqrt(2 g H), the same 1 % budget as the "
+    "pressure (weakly compressible solvers; a solver with its own density tolerance "
+    "declares it in Metric.per_solver)")
+BASIS_VELOCITY = (
+    "analytic reference 0; the water must stay two orders of magnitude below the "
+    "velocity scale sqrt(g H) it would reach if released")
+
+
+def _interior(y: np.ndarray, h: float) -> np.ndarray:
+    top = np.max(y)
+    return (y > 2 * h) & (y < top - 3 * h)
+
+
+def _frame_numbers(sim, p_ref_b: float, g: float) -> dict:
+    sc = sim.scene
+    up = sc.dim - 1
+    f = sim.fields()
+    y, p, rho = f["pos"][up], f["p"], f["rho"]
+    rho0 = sc.fluid.rho0
+    inner = _interior(y, sc.h)
+    slope, p_b = np.polyfit(y[inner], p[inner], 1)
+    rho_ref = hydrostatic_density(rho0, sim.c0, np.maximum(p_ref_b / (rho0 * g) - y, 0.0), g)
+    w = sim.wall_fields()
+    centre = (0.5 * WIDTH,) * (sc.dim - 1) + (0.0,)
+    normal = (0.0,) * (sc.dim - 1) + (-1.0,)
+    p_floor = wall_pressure_at(w["pos"], w["p"], centre, normal, sc.dx,
+                               0.5 * WIDTH - 2 * sc.h, rho0 * np.asarray(sc.gravity))
+    speed2 = np.sum(f["vel"] ** 2, axis=0)
+    return dict(p_bottom=float(p_b), p_floor=p_floor,
+                density_rms=float(np.sqrt(np.mean((rho[inner] / rho_ref[inner] - 1) ** 2))),
+                u_rms=float(np.sqrt(np.mean(speed2))), ke=0.5 * float(np.sum(f["m"] * speed2)),
+                p=p, y=y)
+
+
+def run_hydrostatic_case(dim: int, dx: float, t_end: float, window: float,
+                         sim_kw: dict) -> tuple:
+    """Run the tank; returns (metrics, series, sim, wall time [s])."""
+    scene = s.make_case(f"hydrostatic-tank-{dim}d", dx=dx)
+    sim = s.Simulation(scene, **sim_kw)
+    g = float(np.linalg.norm(scene.gravity))
+    rho0 = scene.fluid.rho0
+    p_ref_b = g * float(sim.fluid.host("m").sum()) / WIDTH ** (dim - 1)
+    frames: list[dict] = []
+    trace_t, trace_u, trace_ke = [], [], []
+    potential = g * float(sim.fluid.host("m").sum()) * 0.5 * H_TANK
+
+    def sample(x):
+        fr = _frame_numbers(x, p_ref_b, g)
+        trace_t.append(x.t)
+        trace_u.append(fr["u_rms"] / math.sqrt(g * H_TANK))
+        trace_ke.append(fr["ke"] / potential)
+        if x.t >= t_end - window - 1e-9:
+            frames.append(fr)
+
+    sim.add_observer(sample, every_time=FRAME)
+    wall = timed_run(sim, t_end)
+    mean = {k: float(np.mean([fr[k] for fr in frames]))
+            for k in ("p_bottom", "p_floor", "density_rms", "u_rms", "ke")}
+    p_mean = np.mean([fr["p"] for fr in frames], axis=0)
+    y_mean = np.mean([fr["y"] for fr in frames], axis=0)
+    p_ref = np.maximum(p_ref_b - rho0 * g * y_mean, 0.0)
+    inner = _interior(y_mean, scene.h)
+    metrics = dict(
+        p_floor_err=mean["p_floor"] / p_ref_b - 1.0,
+        p_bottom_err=mean["p_bottom"] / p_ref_b - 1.0,
+        profile_rms=float(np.sqrt(np.mean((p_mean - p_ref) ** 2)) / (rho0 * g * H_TANK)),
+        profile_rms_interior=float(np.sqrt(np.mean((p_mean - p_ref)[inner] ** 2))
+                                   / (rho0 * g * H_TANK)),
+        profile_l2=float(np.linalg.norm(p_mean - p_ref) / np.linalg.norm(p_ref)),
+        density_rms=mean["density_rms"],
+        velocity_noise=mean["u_rms"] / math.sqrt(g * H_TANK),
+        ke_over_potential=mean["ke"] / potential,
+    )
+    # pressure profile, time-averaged, one point per lattice row
+    rows = np.round(y_mean / dx - 0.5).astype(int)
+    keep = np.unique(rows)
+    prof_y = np.array([y_mean[rows == k].mean() for k in keep]) / H_TANK
+    prof_p = np.array([p_mean[rows == k].mean() for k in keep]) / (rho0 * g * H_TANK)
+    series = {"profile": {"x": prof_y.tolist(), "y": prof_p.tolist()},
+              "velocity_noise": {"x": trace_t, "y": trace_u},
+              "kinetic_energy": {"x": trace_t, "y": trace_ke}}
+    return metrics, series, sim, wall
+
+
+def _analytic_profile() -> list[Series]:
+    return [Series("rho0 g (H - y)", (0.0, 1.0), (1.0, 0.0), line=True)]
+
+
+def _make(dim: int) -> Case:
+    t_end, window = (2.0, 0.5) if dim == 2 else (1.0, 0.3)
+
+    def run(dx: float, mode: str, sim_kw: dict):
+        metrics, series, sim, wall = run_hydrostatic_case(dim, dx, t_end, window, sim_kw)
+        return finish(sim, metrics, series, wall)
+
+    # the profile and density errors come from an odd-even row oscillation of the
+    # pressure that shrinks with dx (about order 1): in 2D it is within 1 % at H/dx = 40,
+    # in 3D (quick runs: 2.8 % at H/dx = 16) it is expected there from H/dx ~ 40
+    resolved = 40
+    # c0 follows from the fall height (1 m) alone, the same at every resolution
+    c0 = s.make_case(f"hydrostatic-tank-{dim}d").speed_of_sound()
+
+    return Case(
+        name=f"hydrostatic-{dim}d",
+        title=f"Hydrostatic tank {dim}D: pressure, density and velocity at rest",
+        reference="analytic: p(y) = rho0 g (H - y), rho(y) from the Tait equation",
+        description=DESCRIPTION,
+        length_name="H",
+        length=H_TANK,
+        resolutions={"quick": (10, 20, 40) if dim == 2 else (10, 12, 16),
+                     "full": (40, 80, 160, 320) if dim == 2 else (20, 40, 60, 80)},
+        run=run,
+        metrics=(
+            Metric("p_floor_err", "floor pressure (wall probe), relative error",
+                   tolerance=0.01, basis=BASIS_PRESSURE),
+            Metric("p_bottom_err", "bottom pressure (fit of the fluid), relative error",
+                   tolerance=0.01, basis=BASIS_PRESSURE),
+            Metric("profile_rms", "pressure profile, RMS error / (rho0 g H)",
+                   tolerance=0.01, basis=BASIS_PRESSURE, min_resolution=resolved),
+            Metric("profile_rms_interior", "pressure profile, RMS error / (rho0 g H), interior"),
+            Metric("profile_l2", "pressure profile, L2 error / L2 norm of the reference"),
+            Metric("density_rms", "density, RMS relative error, interior",
+                   tolerance=0.01 * 9.81 * H_TANK / c0**2, basis=BASIS_DENSITY,
+                   min_resolution=resolved),
+            Metric("velocity_noise", "velocity noise u_rms / sqrt(g H)", tolerance=0.01,
+                   basis=BASIS_VELOCITY),
+            Metric("ke_over_potential", "kinetic over potential energy"),
+        ),
+        primary="p_floor_err",
+        plots=(
+            Plot("profile", "time-averaged pressure profile", "y / H", "p / (rho0 g H)",
+                 _analytic_profile, markers_only=True),
+            Plot("velocity_noise", "velocity noise", "t [s]", "u_rms / sqrt(g H)"),
+        ),
+    )
+
+
+CASES = (_make(2), _make(3))
