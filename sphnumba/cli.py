@@ -1,4 +1,4 @@
-"""The ``sphnumba`` command line: ``cases``, ``run``, ``bench``."""
+"""The ``sphnumba`` command line: ``cases``, ``run``, ``bench``, ``validate``."""
 
 from __future__ import annotations
 
@@ -44,6 +44,16 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_validate(args) -> int:
+    from .validation.command import run_command
+
+    try:
+        return run_command(args)
+    except ImportError as e:
+        print(f"sphnumba: error: {e}", file=sys.stderr)
+        return 2
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for tests and docs)."""
     from .neighbours.grid import STRATEGIES
@@ -69,6 +79,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_run)
     sub.add_parser("bench", help="speed tables: sphnumba bench --help")
+    from .validation.command import add_arguments as validate_arguments
+
+    v = sub.add_parser("validate", help="run the validation cases and write a report")
+    validate_arguments(v)
+    v.set_defaults(func=_cmd_validate)
     return p
 
 
