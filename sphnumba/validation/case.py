@@ -67,7 +67,8 @@ class Series:
 @dataclass(frozen=True)
 class Plot:
     """A figure of one measured series (``CaseRun.series[key]``) of every run against
-    reference curves (``references()`` returns Series)."""
+    reference curves (``references()`` returns Series); ylim: fixed y range (None:
+    automatic)."""
 
     key: str
     title: str
@@ -75,6 +76,7 @@ class Plot:
     ylabel: str
     references: Callable[[], list[Series]] = lambda: []
     markers_only: bool = False
+    ylim: tuple[float, float] | None = None
 
 
 @dataclass

@@ -53,6 +53,8 @@ def draw_case_figures(result: SuiteResult, case: Case, out: Path) -> list[tuple[
         if xs:  # the references may reach further than the runs
             lo, hi = float(np.min(xs)), float(np.max(xs))
             ax.set_xlim(lo - 0.03 * (hi - lo), hi + 0.03 * (hi - lo))
+        if plot.ylim is not None:
+            ax.set_ylim(*plot.ylim)
         ax.set(title=plot.title, xlabel=plot.xlabel, ylabel=plot.ylabel)
         ax.legend(fontsize=7)
         name = _name(case, plot.key)

@@ -156,7 +156,7 @@ def _make(dim: int) -> Case:
         description=DESCRIPTION,
         length_name="H",
         length=H_TANK,
-        resolutions={"quick": (10, 20, 40) if dim == 2 else (10, 12, 16),
+        resolutions={"quick": (20, 40, 60) if dim == 2 else (10, 12, 16),
                      "full": (40, 80, 160, 320) if dim == 2 else (20, 40, 60, 80)},
         run=run,
         metrics=(

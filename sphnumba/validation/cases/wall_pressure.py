@@ -219,11 +219,13 @@ CASES = (
         primary="plateau_rel_err",
         plots=(
             Plot("p_wall_smoothed", f"pressure at P1, wall probe, moving average over "
-                 f"{SMOOTH} in t*", "t* = t sqrt(g/H)", "p* = p / (rho0 g H)", _refs),
+                 f"{SMOOTH} in t*", "t* = t sqrt(g/H)", "p* = p / (rho0 g H)", _refs,
+                 ylim=(-0.2, 2.0)),
             Plot("p_kernel_smoothed", f"pressure at P1, kernel probe, moving average over "
-                 f"{SMOOTH} in t*", "t* = t sqrt(g/H)", "p* = p / (rho0 g H)", _refs),
+                 f"{SMOOTH} in t*", "t* = t sqrt(g/H)", "p* = p / (rho0 g H)", _refs,
+                 ylim=(-0.2, 2.0)),
             Plot("p_wall", "pressure at P1, wall probe, every sample", "t* = t sqrt(g/H)",
-                 "p* = p / (rho0 g H)", _refs),
+                 "p* = p / (rho0 g H)", _refs, ylim=(-0.2, 3.0)),
         ),
     ),
 )

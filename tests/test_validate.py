@@ -1,0 +1,309 @@
+"""The validation suite: report writer, tolerance checks and exit status, observed order,
+probes on hand-built states, and ``sphnumba validate --quick`` end to end (slow)."""
+
+import csv
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sphnumba as s
+from sphnumba.probes import (
+    PressureProbe,
+    kernel_pressure_at,
+    wall_pressure_at,
+    water_height_at,
+)
+from sphnumba.scene.lattice import lattice_points, shell_points
+from sphnumba.validation import Case, CaseRun, Metric, Plot, Series, all_cases, fit_order
+from sphnumba.validation.command import main as validate_main
+from sphnumba.validation.report import write_report
+from sphnumba.validation.runner import RunRecord, run_suite
+
+ROOT = Path(__file__).resolve().parents[1]
+RHO, G = 1000.0, 9.81
+
+
+# -- a synthetic case: known numbers, no simulation ----------------------------------
+
+def synthetic_case(tolerance: float = 1.0, order: float = 2.0, fail_at=None) -> Case:
+    """err = 0.5 dx^order exactly; 'other' is a constant; ``fail_at`` makes that
+    resolution raise."""
+
+    def run(dx, mode, sim_kw):
+        if fail_at is not None and abs(1.0 / dx - fail_at) < 1e-9:
+            raise RuntimeError("synthetic failure")
+        return CaseRun(metrics={"err": 0.5 * dx**order, "other": 1.25},
+                       series={"curve": {"x": [0.0, 1.0, 2.0], "y": [dx, 2 * dx, 3 * dx]}},
+                       sim_time=2.0, wall_time=1.0 / dx, n_fluid=int(round(1 / dx**2)),
+                       steps=10, params=dict(sim_kw))
+
+    return Case(
+        name="synthetic", title="synthetic numbers", reference="none", description="test",
+        length_name="L", length=1.0, resolutions={"quick": (10, 20, 40), "full": (10, 20, 40)},
+        run=run,
+        metrics=(Metric("err", "error", tolerance=tolerance, basis="test"),
+                 Metric("other", "reported", error=False)),
+        primary="err",
+        plots=(Plot("curve", "a curve", "x", "y",
+                    lambda: [Series("line", (0.0, 2.0), (0.0, 0.1), line=True)]),),
+    )
+
+
+@pytest.fixture(scope="module")
+def synthetic_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report") / "r"
+    result = run_suite([synthetic_case()], "quick", ["wcsph"], ["cpu"])
+    write_report(result, out)
+    return result, out
+
+
+def test_report_writes_every_file(synthetic_report):
+    result, out = synthetic_report
+    for name in ("report.md", "results.json", "runs.csv", "checks.csv", "convergence.csv",
+                 "speed_error.csv"):
+        assert (out / name).stat().st_size > 0, name
+    assert len(list((out / "series").glob("*.csv"))) == 3  # one series x three resolutions
+    figs = sorted(p.name for p in (out / "figures").glob("*.png"))
+    assert figs == ["synthetic_convergence.png", "synthetic_curve.png",
+                    "synthetic_speed_error.png"]
+    text = (out / "report.md").read_text()
+    for name in figs:
+        assert f"figures/{name}" in text  # every figure is shown in the report
+
+
+def test_report_json_equals_the_runs(synthetic_report):
+    result, out = synthetic_report
+    data = json.loads((out / "results.json").read_text())
+    assert [RunRecord.from_dict(d) for d in data["runs"]] == result.runs
+    assert data["passed"] is True and data["mode"] == "quick"
+    assert data["cases"][0]["metrics"][0]["tolerance"] == 1.0
+
+
+def test_report_csv_equals_the_runs(synthetic_report):
+    result, out = synthetic_report
+    with open(out / "runs.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    got = {(r["solver"], r["backend"], float(r["resolution"]), r["metric"]): float(r["value"])
+           for r in rows}
+    want = {(r.solver, r.backend, r.resolution, k): v
+            for r in result.runs for k, v in r.metrics.items()}
+    assert got == want  # floats written with repr read back exactly
+    for r in result.runs:
+        f = out / "series" / f"synthetic__wcsph__cpu__{r.resolution:g}__curve.csv"
+        xy = np.loadtxt(f, delimiter=",", skiprows=1)
+        np.testing.assert_array_equal(xy[:, 0], r.series["curve"]["x"])
+        np.testing.assert_array_equal(xy[:, 1], r.series["curve"]["y"])
+    with open(out / "speed_error.csv", newline="") as fh:
+        speed = list(csv.DictReader(fh))
+    for row, r in zip(speed, result.runs, strict=True):
+        assert float(row["wall_per_sim_second"]) == r.wall_time / r.sim_time
+        assert float(row["error"]) == abs(r.metrics["err"])
+
+
+def test_convergence_table_recovers_the_order(synthetic_report):
+    result, out = synthetic_report
+    (row,) = result.convergence()  # only "err" is an error metric
+    assert row["metric"] == "err" and row["points"] == 3
+    assert row["order"] == pytest.approx(2.0, abs=1e-9)
+    with open(out / "convergence.csv", newline="") as fh:
+        (line,) = list(csv.DictReader(fh))
+    assert float(line["order"]) == row["order"]
+
+
+def test_report_never_overwrites(tmp_path):
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / "keep.txt").write_text("keep me")
+    result = run_suite([synthetic_case()], "quick", ["wcsph"], ["cpu"])
+    with pytest.raises(FileExistsError, match="overwrite"):
+        write_report(result, out)
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        write_report(result, tmp_path / "missing" / "r")
+
+
+def test_exit_status_follows_the_tolerance(tmp_path):
+    args = ["--quick", "--solver", "wcsph", "--no-figures", "--report"]
+    ok = validate_main(args + [str(tmp_path / "ok")], cases={"synthetic": synthetic_case()})
+    assert ok == 0
+    # err = 0.5 dx^2 > 0 at every dx: a zero tolerance cannot be met
+    impossible = {"synthetic": synthetic_case(tolerance=0.0)}
+    assert validate_main(args + [str(tmp_path / "bad")], cases=impossible) == 1
+    with open(tmp_path / "bad" / "checks.csv", newline="") as fh:
+        (check,) = list(csv.DictReader(fh))
+    assert check["status"] == "fail" and float(check["resolution"]) == 40.0
+    # a run that raises fails the suite, even at a coarse resolution
+    crash = {"synthetic": synthetic_case(fail_at=10)}
+    assert validate_main(args + [str(tmp_path / "crash")], cases=crash) == 1
+    assert "synthetic failure" in (tmp_path / "crash" / "report.md").read_text()
+
+
+def test_bad_arguments_fail_before_work(tmp_path, capsys):
+    cases = {"synthetic": synthetic_case()}
+    assert validate_main(["--solver", "nope", "--report", str(tmp_path / "a")], cases) == 2
+    assert "unknown solver(s) nope" in capsys.readouterr().err
+    assert validate_main(["--case", "nope", "--report", str(tmp_path / "b")], cases) == 2
+    assert "unknown validation case(s) nope" in capsys.readouterr().err
+    assert validate_main([], cases) == 2
+    assert "--report DIR" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_unavailable_backend_fails_before_work(tmp_path, capsys):
+    from sphnumba.backends import get_backend
+
+    try:
+        get_backend("cuda")
+        pytest.skip("a CUDA backend is available here")
+    except RuntimeError:
+        pass
+    out = tmp_path / "r"
+    code = validate_main(["--backend", "cuda", "--report", str(out)],
+                         {"synthetic": synthetic_case()})
+    assert code == 2 and "cuda" in capsys.readouterr().err and not out.exists()
+
+
+def test_min_resolution_reports_a_coarse_series_unchecked():
+    case = synthetic_case(tolerance=0.0)
+    coarse = dataclasses.replace(case, metrics=(
+        Metric("err", "error", tolerance=0.0, basis="test", min_resolution=80),))
+    result = run_suite([coarse], "quick", ["wcsph"], ["cpu"])
+    (check,) = result.checks()
+    assert check.status == "coarse" and result.passed
+
+
+# -- observed order --------------------------------------------------------------------
+
+def test_fit_order_is_exact_on_a_power_law():
+    dx = np.array([0.1, 0.05, 0.025, 0.0125])
+    fit = fit_order(dx, 3.0 * dx**1.5)
+    assert fit.order == pytest.approx(1.5, abs=1e-12)
+    assert fit.constant == pytest.approx(3.0, rel=1e-12)
+
+
+def test_fit_order_with_scatter_and_unusable_points():
+    dx = np.array([0.1, 0.05, 0.025, 0.0125])
+    wobble = np.array([1.03, 0.97, 1.03, 0.97])  # +-3 % scatter
+    fit = fit_order(dx, -(2.0 * dx**2) * wobble)  # signed errors: |e| is fitted
+    # a +-3 % wobble over a factor 8 in dx moves the slope by at most 2 ln(1.03/0.97)/ln 8
+    assert abs(fit.order - 2.0) < 2 * math.log(1.03 / 0.97) / math.log(8)
+    nan_fit = fit_order([0.1, 0.05], [0.0, math.nan])  # no usable point
+    assert math.isnan(nan_fit.order) and nan_fit.n == 0
+    assert fit_order([0.1, 0.05, 0.02], [0.0, 0.1, 0.04]).n == 2  # zero error left out
+
+
+# -- the registry ----------------------------------------------------------------------
+
+def test_every_case_has_three_resolutions_and_justified_tolerances():
+    cases = all_cases()
+    assert {"hydrostatic-2d", "hydrostatic-3d", "dam-break-2d",
+            "dam-break-wall-pressure-2d"} <= set(cases)
+    for case in cases.values():
+        for mode in ("quick", "full"):
+            res = case.resolutions[mode]
+            assert len(res) >= 3 and list(res) == sorted(res), (case.name, mode)
+        assert max(case.resolutions["full"]) > max(case.resolutions["quick"])
+        for m in case.metrics:
+            if m.tolerance is not None:
+                assert m.tolerance > 0 and m.basis, (case.name, m.key)
+
+
+# -- probes ----------------------------------------------------------------------------
+
+DX, DEPTH, WIDTH = 0.05, 1.0, 1.0
+H_SMOOTH = 1.3 * DX
+
+
+@pytest.fixture(scope="module")
+def hydrostatic_lattice():
+    pos = lattice_points((0.0, 0.0), (WIDTH, DEPTH), DX)
+    vol = np.full(pos.shape[1], DX * DX)
+    p = RHO * G * (DEPTH - pos[1])
+    wall = shell_points((0.0, 0.0), (WIDTH, 1.2), DX, 3, np.array([[1, 1], [1, 0]], bool))
+    return pos, vol, p, wall, np.full(wall.shape[1], DX * DX)
+
+
+@pytest.mark.parametrize("x", [0.43, WIDTH])  # inside the water and on the side wall
+@pytest.mark.parametrize("y", [0.1, 0.237, 0.5, 0.81])
+def test_kernel_probe_reads_the_hydrostatic_pressure(hydrostatic_lattice, x, y):
+    pos, vol, p, _, _ = hydrostatic_lattice
+    got = kernel_pressure_at(pos, p, vol, (x, y), H_SMOOTH)
+    # Shepard interpolation reproduces a linear field at the neighbours' weighted centroid;
+    # on the lattice that lies within a small fraction of dx of the probe point
+    assert abs(got - RHO * G * (DEPTH - y)) < 0.05 * RHO * G * DX
+
+
+def test_kernel_probe_in_air_reads_zero(hydrostatic_lattice):
+    pos, vol, p, _, _ = hydrostatic_lattice
+    assert kernel_pressure_at(pos, p, vol, (0.5, DEPTH + 3 * H_SMOOTH), H_SMOOTH) == 0.0
+
+
+@pytest.mark.parametrize("x", [0.2, 0.5, 0.77])
+def test_water_height_probe_finds_the_surface(hydrostatic_lattice, x):
+    pos, vol, _, wall, wvol = hydrostatic_lattice
+    # the colour function of a lattice filling [0, H) crosses 1/2 at the block's top face
+    with_walls = water_height_at(pos, vol, (x,), H_SMOOTH, wall_pos=wall, wall_vol=wvol)
+    assert abs(with_walls - DEPTH) < 0.05 * DX
+    assert abs(water_height_at(pos, vol, (x,), H_SMOOTH) - DEPTH) < 0.05 * DX
+    shallow = pos[1] < 0.3
+    got = water_height_at(pos[:, shallow], vol[shallow], (x,), H_SMOOTH, wall_pos=wall,
+                          wall_vol=wvol)
+    assert abs(got - 0.3) < 0.05 * DX
+    assert water_height_at(pos, vol, (2.0,), H_SMOOTH) == 0.0  # dry line outside the tank
+
+
+@pytest.fixture(scope="module")
+def tank_with_exact_pressure():
+    """The 2D hydrostatic tank with p = rho0 g (H - y) written into the fluid and the wall
+    pressures extrapolated from it by the solver's Adami step."""
+    sim = s.Simulation(s.make_case("hydrostatic-tank-2d", dx=DX))
+    y = sim.fluid.host("pos")[1]
+    sim.fluid["p"][:] = RHO * G * (DEPTH - y)
+    sim.solver.update_wall_pressure(sim.solver.wall_pressure)
+    return sim
+
+
+@pytest.mark.parametrize("point, normal", [((WIDTH, 0.2), (1, 0)), ((0.0, 0.5), (-1, 0)),
+                                           ((WIDTH, 0.8), (1, 0)), ((0.5, 0.0), (0, -1))])
+def test_wall_probe_reads_the_hydrostatic_pressure(tank_with_exact_pressure, point, normal):
+    sim = tank_with_exact_pressure
+    got = PressureProbe(point, normal=normal).measure(sim)
+    # Adami's extrapolation is exact for a linear hydrostatic field at uniform density; the
+    # Tait density varies by 0.5 % over the column, which bounds the error by about
+    # 0.005 rho g 2h = 0.013 rho g dx
+    assert abs(got - RHO * G * (DEPTH - point[1])) < 0.02 * RHO * G * DX
+
+
+def test_wall_probe_needs_a_wall(tank_with_exact_pressure):
+    w = tank_with_exact_pressure.wall_fields()
+    with pytest.raises(ValueError, match="no wall particle"):
+        wall_pressure_at(w["pos"], w["p"], (0.5, 0.5), (1, 0), DX, H_SMOOTH)
+    with pytest.raises(ValueError, match="normal"):
+        PressureProbe((1.0, 0.2), method="wall")
+    with pytest.raises(ValueError, match="'wall' or 'kernel'"):
+        PressureProbe((1.0, 0.2), method="sensor")
+
+
+# -- end to end ------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_validate_quick_end_to_end(tmp_path):
+    out = tmp_path / "report"
+    proc = subprocess.run([sys.executable, "-m", "sphnumba.cli", "validate", "--quick",
+                           "--report", str(out)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=900)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    data = json.loads((out / "results.json").read_text())
+    assert data["passed"] and all(r["error"] is None for r in data["runs"])
+    names = {c["name"] for c in data["cases"]}
+    assert names == set(all_cases())
+    for c in data["cases"]:  # every case ran every quick resolution
+        res = sorted(r["resolution"] for r in data["runs"] if r["case"] == c["name"])
+        assert res == sorted(c["resolutions"]["quick"])
+    assert (out / "report.md").read_text().count("![") >= 3 * len(names)
