@@ -1,5 +1,5 @@
 """The ``sphnumba`` command line: ``cases``, ``run``, ``resume``, ``export``, ``bench``,
-``render``, ``view``."""
+``render``, ``view``, ``validate``."""
 
 from __future__ import annotations
 
@@ -149,6 +149,15 @@ def _cmd_resume(args) -> int:
     writers = [ob.fn for ob in sim._observers if callable(getattr(ob.fn, "close", None))]
     return _run(sim, t_end, args.quiet, writers)
 
+def _cmd_validate(args) -> int:
+    from .validation.command import run_command
+
+    try:
+        return run_command(args)
+    except ImportError as e:
+        print(f"sphnumba: error: {e}", file=sys.stderr)
+        return 2
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for tests and docs)."""
@@ -215,6 +224,11 @@ def build_parser() -> argparse.ArgumentParser:
     from .render import add_subcommands
 
     add_subcommands(sub)
+    from .validation.command import add_arguments as validate_arguments
+
+    v = sub.add_parser("validate", help="run the validation cases and write a report")
+    validate_arguments(v)
+    v.set_defaults(func=_cmd_validate)
     return p
 
 
