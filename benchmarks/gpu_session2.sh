@@ -7,17 +7,12 @@ OUT=${OUT:-gpu-out}
 mkdir -p "$OUT"
 python -m pip install --no-deps --no-build-isolation -q -e . >/dev/null 2>&1
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv > "$OUT/versions.txt"
-timeout 90 python benchmarks/gpu_implicit_diag.py 0.01 > "$OUT/diag.txt" 2>&1
+timeout 60 python benchmarks/gpu_implicit_diag.py 0.01 > "$OUT/diag.txt" 2>&1
 tail -4 "$OUT/diag.txt"
-timeout 150 python -m pytest -q -m "cuda or gpu" tests/test_cuda_backend.py \
+timeout 120 python -m pytest -q -m "cuda or gpu" tests/test_cuda_backend.py \
   -k "implicit or fifty" --tb=line -rA > "$OUT/gpu_tests.txt" 2>&1
 tail -12 "$OUT/gpu_tests.txt"
-timeout 120 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e6 1e5 \
-  --solver wcsph pcisph iisph --backend cuda --steps 10 \
+timeout 90 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e6 \
+  --solver iisph pcisph wcsph --backend cuda --steps 10 \
   --json "$OUT/bench_solvers_cuda.json" > "$OUT/bench_solvers.txt" 2>&1
 tail -8 "$OUT/bench_solvers.txt"
-( SPHNUMBA_FAST_LAUNCH=0 timeout 40 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e4 \
-    --backend cuda --steps 30 --solver wcsph iisph 2>&1 | tail -3
-  timeout 40 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e4 --backend cuda \
-    --steps 30 --solver wcsph iisph 2>&1 | tail -3 ) > "$OUT/launch.txt"
-cat "$OUT/launch.txt"
