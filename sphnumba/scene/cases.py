@@ -66,6 +66,8 @@ CASES: dict[str, Callable[..., Scene]] = {
     "dam-break-2d": lambda dx=None, **kw: dam_break(2, dx, **kw),
     "dam-break-3d": lambda dx=None, **kw: dam_break(3, dx, **kw),
     "splishsplash-dam-break-3d": splishsplash_dam_break,
+    **{f"thesis-0{k}": (lambda k: lambda dx=None, **kw: _thesis(k, dx, **kw))(k)
+       for k in (1, 2, 3, 4)},
 }
 
 DESCRIPTIONS = {
@@ -74,7 +76,17 @@ DESCRIPTIONS = {
     "dam-break-2d": "Martin & Moyce 1952 column a=0.5 m, 2a high, tank 6a long (2D)",
     "dam-break-3d": "the same column across a 6a x a x 3a box (3D)",
     "splishsplash-dam-break-3d": "SPlisHSPlasH DamBreakModel: 1 m cube in a 4x1.5x3 m box",
+    "thesis-01": "thesis scene 01: 4096 fluid particles dropping in a closed box",
+    "thesis-02": "thesis scene 02: a column, a sphere in its path (13 200 fluid)",
+    "thesis-03": "thesis scene 03: 167 500 fluid particles in a closed box",
+    "thesis-04": "two colliding fluid bodies (2 x 6600 fluid)",
 }
+
+
+def _thesis(k: int, dx: float | None = None, **kw) -> Scene:
+    from .thesis import thesis
+
+    return thesis(k, dx, **kw)
 
 
 def make_case(name: str, dx: float | None = None, **kw) -> Scene:

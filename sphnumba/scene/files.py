@@ -176,7 +176,7 @@ def _solids(t: Table, dim: int, base: Path, limits: Limits) -> list[dict]:
     for s in t.tables("solids", _SOLID_KEYS, limits):
         mesh = string(s.at("mesh"), s.get("mesh", required="a mesh file path relative to the "
                                                               "scene file"), limits)
-        where = base / mesh
+        where = Path(os.path.normpath(base / mesh))
         if not where.is_file():
             raise SceneFileError(s.at("mesh"), mesh, f"no such mesh file {where}")
         out.append(dict(
@@ -373,7 +373,34 @@ def estimate_particles(scene: Scene) -> tuple[float, float]:
         n = cells(t.lo, t.hi)
         lay = t.layers or scene.default_layers()
         walls += math.prod(x + 2 * lay for x in n) - (0.0 if math.inf in n else math.prod(n))
+    for sol in getattr(scene, "solids", None) or []:
+        walls += _solid_bound(sol, dim, dx)
     return fluid, walls
+
+
+def _solid_bound(sol, dim: int, dx: float) -> float:
+    """Upper bound on a solid's samples: they stand >= 0.5 dx apart, so a surface of area
+    A holds at most A / (sqrt(3)/2 (0.5 dx)^2) of them (hexagonal packing of discs of
+    radius dx/4) plus one row along its edges; 2D: length / (0.5 dx) + 1 per segment.
+    Reads the mesh (its size only; nothing is sampled)."""
+    from .mesh import read_mesh
+
+    try:
+        mesh = read_mesh(sol.mesh, dim)
+    except Exception:
+        return 0.0  # add_solid has read it already; a failure here is reported there
+    scale = np.broadcast_to(np.asarray(sol.scale if len(np.atleast_1d(sol.scale)) else 1.0,
+                                       dtype=float), (3,))[:dim]
+    v = np.asarray(mesh.points, dtype=float)[:, :dim] * scale
+    c = np.asarray(mesh.cells)
+    if dim == 2:
+        length = float(np.linalg.norm(v[c[:, 1]] - v[c[:, 0]], axis=1).sum())
+        return length / (0.5 * dx) + len(c)
+    e1, e2 = v[c[:, 1]] - v[c[:, 0]], v[c[:, 2]] - v[c[:, 0]]
+    area = 0.5 * float(np.linalg.norm(np.cross(e1, e2), axis=1).sum())
+    edges = float(sum(np.linalg.norm(v[c[:, (k + 1) % 3]] - v[c[:, k]], axis=1).sum()
+                      for k in range(3)))
+    return area / (math.sqrt(3) / 2 * (0.5 * dx) ** 2) + edges / (0.5 * dx) + 3 * len(c)
 
 
 def check_scene_size(scene: Scene, run: RunSettings, limits: Limits = DEFAULT_LIMITS) -> None:
