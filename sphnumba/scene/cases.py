@@ -14,6 +14,7 @@ Geometry (SI units, last axis up):
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 from .scene import Fluid, Scene
@@ -66,8 +67,7 @@ CASES: dict[str, Callable[..., Scene]] = {
     "dam-break-2d": lambda dx=None, **kw: dam_break(2, dx, **kw),
     "dam-break-3d": lambda dx=None, **kw: dam_break(3, dx, **kw),
     "splishsplash-dam-break-3d": splishsplash_dam_break,
-    **{f"thesis-0{k}": (lambda k: lambda dx=None, **kw: _thesis(k, dx, **kw))(k)
-       for k in (1, 2, 3, 4)},
+    **{f"thesis-0{k}": functools.partial(_thesis, k) for k in (1, 2, 3, 4)},
 }
 
 DESCRIPTIONS = {
