@@ -61,6 +61,12 @@ def splishsplash_dam_break(dx: float | None = None, **kw) -> Scene:
     return s
 
 
+def _thesis(k: int, dx: float | None = None, **kw) -> Scene:
+    from .thesis import thesis
+
+    return thesis(k, dx, **kw)
+
+
 CASES: dict[str, Callable[..., Scene]] = {
     "hydrostatic-tank-2d": lambda dx=None, **kw: hydrostatic_tank(2, dx, **kw),
     "hydrostatic-tank-3d": lambda dx=None, **kw: hydrostatic_tank(3, dx, **kw),
@@ -81,12 +87,6 @@ DESCRIPTIONS = {
     "thesis-03": "thesis scene 03: 167 500 fluid particles in a closed box",
     "thesis-04": "two colliding fluid bodies (2 x 6600 fluid)",
 }
-
-
-def _thesis(k: int, dx: float | None = None, **kw) -> Scene:
-    from .thesis import thesis
-
-    return thesis(k, dx, **kw)
 
 
 def make_case(name: str, dx: float | None = None, **kw) -> Scene:
