@@ -309,6 +309,10 @@ def load_state(sim, data: dict, path: str | os.PathLike = "checkpoint") -> None:
     Call it after construction (which primes the solver), never before."""
     path = Path(path)
     run = data["header"]["run"]
+    emitters = getattr(sim, "emitters", None)
+    if emitters is not None and "emitters" in data["state"]:
+        # emitted particles: the saved fluid may hold more than the new run's first layer
+        emitters.prepare_restore(sim, data["state"]["emitters"])
     if (run["n_fluid"], run["n_wall"]) != (sim.n_fluid, sim.n_wall):
         raise CheckpointError(f"{path} holds {run['n_fluid']} fluid and {run['n_wall']} wall "
                               f"particles, this simulation {sim.n_fluid} and {sim.n_wall}")

@@ -66,6 +66,8 @@ class Simulation:
     phase_timer: Callable[[str], None] | None = None
     #: optional ``sphnumba.checkpoint.Checkpointer`` (see ``enable_checkpoints``)
     checkpointer = None
+    #: the scene's emitters at run time (``sphnumba.emission.EmitterSet``), None without
+    emitters = None
 
     def __init__(self, scene: Scene, solver: str = "wcsph", backend: str = "cpu",
                  neighbours: str = "zsort", dtype=None, dt: float | None = None,
@@ -106,12 +108,17 @@ class Simulation:
         self.built = built
         self.dim = scene.dim
         self.c0 = built.c0
-        self.n_fluid = built.n_fluid
         self.n_wall = built.n_wall
         self.lo, self.hi = built.lo, built.hi
         self.grid = Grid(self.dim, tuple(self.lo), tuple(self.hi), scene.support + skin)
         self._solver_cls = cls
+        if getattr(scene, "emitters", None):
+            from .emission import EmitterSet
+
+            self.emitters = EmitterSet(scene, built.n_fluid)
         self._setup_state(built)
+        if self.emitters is not None:
+            self.emitters.start(self)
         self.neigh = NeighbourSearch(self.be, self.grid, neighbours, self.fluid, self.dtype,
                                      skin, rebuild_every, reorder_every)
         self._setup_walls(built)
@@ -123,11 +130,20 @@ class Simulation:
         self._observers: list[_Observer] = []
         g = float(np.linalg.norm(scene.gravity))
         v0 = built.fluid_vel
-        vmax0 = 0.0 if v0 is None else float(np.sqrt((v0**2).sum(axis=0)).max())
-        self.dt = self.fixed_dt or self.solver.time_step(vmax0, g)
+        vmax0 = 0.0 if v0 is None or v0.size == 0 else float(np.sqrt((v0**2).sum(axis=0)).max())
+        self.dt = self.fixed_dt or self.solver.time_step(self._speed_bound(vmax0), g)
         self.neigh.update(force=True)
         self.solver.prime()
         self._wall_time = 0.0
+
+    def _speed_bound(self, vmax: float) -> float:
+        """The speed [m/s] the next time step must resolve: vmax, or an emitter's jet."""
+        return vmax if self.emitters is None else max(vmax, self.emitters.max_speed)
+
+    @property
+    def n_fluid(self) -> int:
+        """Number of fluid particles now (emitters add to it)."""
+        return self.fluid.n
 
     def _mark(self, phase: str) -> None:
         if self.phase_timer is not None:
@@ -136,7 +152,8 @@ class Simulation:
     # -- set-up ---------------------------------------------------------------------
     def _setup_state(self, built) -> None:
         be, dt, dim, n = self.be, self.dtype, self.dim, built.n_fluid
-        f = self.fluid = ParticleSet("fluid", be, n, dim)
+        room = n + (self.emitters.due_count() if self.emitters is not None else 0)
+        f = self.fluid = ParticleSet("fluid", be, n, dim, capacity=room)
         f.register("pos", built.fluid_pos, vector=True, dtype=dt, unit="m")
         f.register("vel", built.fluid_vel, vector=True, dtype=dt, unit="m/s")
         # acc and rho are recomputed every step after the sort and before any use, so a
@@ -245,7 +262,10 @@ class Simulation:
         self.neigh.moved(vmax * dt)
         self.t += dt
         self.step_count += 1
-        self.dt = self.fixed_dt or self.solver.time_step(vmax, amax)
+        if self.emitters is not None:  # new particles enter between steps
+            self.emitters.emit(self, dt)
+            self._mark("emit")
+        self.dt = self.fixed_dt or self.solver.time_step(self._speed_bound(vmax), amax)
         diag = dict(diag, dt=dt, vmax=vmax, amax=amax)
         self.diagnostics = diag
         self.step_log.append(self.step_count, self.t, diag)

@@ -4,6 +4,11 @@ Vector fields are shaped (dim, n) so that each component is contiguous
 (coalesced on the GPU); scalar fields are shaped (n,). Every registered field
 that is ``permuted`` follows a reordering, solver arrays included, and the
 ``id`` field keeps each particle's identity across sorts.
+
+A set holds ``n`` active particles in arrays allocated for ``capacity >= n`` (the last
+axis); kernels take ``n`` and never look past it. Without emitters capacity == n.
+``reserve`` grows the capacity (emitters double it when a layer does not fit), ``append``
+writes new particles after the active ones.
 """
 
 from __future__ import annotations
@@ -26,26 +31,38 @@ class FieldInfo:
 class ParticleSet:
     """One set of particles (``fluid`` or ``boundary``) living on one backend."""
 
-    def __init__(self, name: str, backend, n: int, dim: int):
+    def __init__(self, name: str, backend, n: int, dim: int, capacity: int | None = None):
         self.name = name
         self.backend = backend
         self.n = n
         self.dim = dim
+        self.capacity = max(n, capacity or 0)
+        #: how often ``reserve`` reallocated the arrays
+        self.reallocations = 0
         self._arrays: dict[str, object] = {}
         self._info: dict[str, FieldInfo] = {}
         self._spare: dict[tuple, object] = {}
 
+    def _shape(self, vector: bool, length: int | None = None) -> tuple[int, ...]:
+        length = self.capacity if length is None else length
+        return (self.dim, length) if vector else (length,)
+
     def register(self, name: str, values=None, *, vector: bool = False, dtype=None,
                  permuted: bool = True, unit: str = "") -> object:
-        """Register a field from host ``values`` (or zeros of ``dtype``); returns the array."""
+        """Register a field from host ``values`` of the ``n`` active particles (or zeros of
+        ``dtype``); returns the array (allocated at the capacity, the rest zero)."""
         if name in self._arrays:
             raise KeyError(f"field {name!r} is already registered on {self.name}")
-        shape = (self.dim, self.n) if vector else (self.n,)
+        shape = self._shape(vector, self.n)
         if values is None:
             values = np.zeros(shape, dtype=dtype)
         values = np.asarray(values, dtype=dtype)
         if values.shape != shape:
             raise ValueError(f"field {name!r} must have shape {shape}, got {values.shape}")
+        if self.capacity > self.n:
+            full = np.zeros(self._shape(vector), dtype=values.dtype)
+            full[..., : self.n] = values
+            values = full
         arr = self.backend.asarray(values)
         self._arrays[name] = arr
         self._info[name] = FieldInfo(vector, values.dtype, permuted, unit)
@@ -80,8 +97,7 @@ class ParticleSet:
             key = (name, info.vector, info.dtype.str)
             dst = self._spare.get(key)
             if dst is None:
-                shape = (self.dim, self.n) if info.vector else (self.n,)
-                dst = be.empty(shape, info.dtype)
+                dst = be.empty(self._shape(info.vector), info.dtype)
             srcs.append(self._arrays[name])
             dsts.append(dst)
             vector.append(info.vector)
@@ -102,17 +118,80 @@ class ParticleSet:
         return old
 
     def assign(self, name: str, values: np.ndarray) -> None:
-        """Overwrite field ``name`` in place with host ``values`` (same shape and dtype), so
-        that references to the array held elsewhere stay valid (used by restarts)."""
-        self.backend.copy_into(self._arrays[name], values)
+        """Overwrite field ``name`` of the ``n`` active particles in place with host
+        ``values`` (same dtype, last axis n), so that references to the array held
+        elsewhere stay valid (used by restarts)."""
+        arr = self._arrays[name]
+        if self.capacity == self.n:
+            self.backend.copy_into(arr, values)
+            return
+        values = np.asarray(values)
+        info = self._info[name]
+        if values.shape != self._shape(info.vector, self.n) or values.dtype != arr.dtype:
+            raise ValueError(f"assign {name!r}: {values.shape} {values.dtype} into "
+                             f"{self._shape(info.vector, self.n)} {np.dtype(arr.dtype)}")
+        self.backend.write_slice(arr, 0, values)
 
     def host(self, name: str) -> np.ndarray:
-        """Host copy of a field."""
-        return self.backend.to_host(self._arrays[name])
+        """Host copy of a field, its ``n`` active particles."""
+        a = self.backend.to_host(self._arrays[name])
+        return a if a.shape[-1] == self.n else np.ascontiguousarray(a[..., : self.n])
 
     def host_all(self) -> dict[str, np.ndarray]:
-        """Host copies of every field."""
+        """Host copies of every field (the ``n`` active particles)."""
         return {k: self.host(k) for k in self._arrays}
+
+    # -- growth ---------------------------------------------------------------------
+    def reserve(self, capacity: int) -> bool:
+        """Make room for ``capacity`` particles: reallocate every field (active values
+        kept, one device-side copy per field) and drop the spare buffers (``permute``
+        reallocates them). Returns whether it reallocated (not if already large enough)."""
+        if capacity <= self.capacity:
+            return False
+        be = self.backend
+        self.capacity = int(capacity)
+        for name, old in self._arrays.items():
+            info = self._info[name]
+            new = be.empty(self._shape(info.vector), info.dtype)
+            be.copy_prefix(self.n, old, new)
+            self._arrays[name] = new
+        self._spare.clear()
+        self.reallocations += 1
+        return True
+
+    def append(self, values: dict[str, np.ndarray]) -> int:
+        """Add particles after the active ones: ``values`` maps field names to host arrays
+        of the new particles (last axis k, the same for all); fields not given are zero.
+        Needs capacity >= n + k (``reserve``). One host-to-device copy per field; returns
+        the index of the first new particle."""
+        k = {np.shape(v)[-1] for v in values.values()}
+        if len(k) != 1:
+            raise ValueError(f"append: the fields' particle counts differ: {sorted(k)}")
+        (k,) = k
+        if self.n + k > self.capacity:
+            raise ValueError(f"append: {self.n} + {k} particles exceed the capacity "
+                             f"{self.capacity}; call reserve first")
+        unknown = set(values) - set(self._arrays)
+        if unknown:
+            raise KeyError(f"append: {sorted(unknown)} are not fields of {self.name}")
+        start = self.n
+        for name, arr in self._arrays.items():
+            info = self._info[name]
+            shape = self._shape(info.vector, k)
+            v = values.get(name)
+            v = np.zeros(shape, info.dtype) if v is None else np.asarray(v, dtype=info.dtype)
+            if v.shape != shape:
+                raise ValueError(f"append: field {name!r} needs shape {shape}, got {v.shape}")
+            self.backend.write_slice(arr, start, v)
+        self.n += k
+        return start
+
+    def set_count(self, n: int) -> None:
+        """Set the number of active particles (at most the capacity; restarts)."""
+        if not 0 <= n <= self.capacity:
+            raise ValueError(f"{self.name}: {n} particles do not fit the capacity "
+                             f"{self.capacity}")
+        self.n = int(n)
 
     def nbytes(self) -> int:
         """Bytes held by this set's arrays, spare buffers included."""

@@ -360,12 +360,13 @@ def test_feature_tables_map_onto_the_scene_methods(tmp_path, monkeypatch):
     monkeypatch.setattr(s.Scene, "add_emitter", lambda self, **kw: calls.append(
         ("add_emitter", kw)), raising=False)
     loads_scene(toml_text({**base_data(), **FEATURES}), base_dir=tmp_path)
+    # emitters go first: what they emit enters the size checks made before solids are sampled
     assert calls == [
+        ("add_emitter", dict(position=(2.0, 1.0), direction=(-1.0, 0.0), speed=1.5,
+                             rate=pytest.approx(0.15, rel=1e-15), size=0.1)),
         ("add_solid", str(tmp_path / "box.stl"), dict(translate=(0.1, 0.2), scale=2.0,
                                                       rotate=(0.0, 0.0, 30.0), name="box")),
         ("set_vortex", dict(centre=(1.0, 0.5), strength=-2.0, radius=0.3, enabled=True)),
-        ("add_emitter", dict(position=(2.0, 1.0), direction=(-1.0, 0.0), speed=1.5,
-                             rate=pytest.approx(0.15, rel=1e-15), size=0.1)),
     ]
 
     def unreadable(self, mesh, **kw):
@@ -382,10 +383,9 @@ def test_emitter_derives_the_third_of_speed_rate_and_size():
     data = scene_file_data(scene3, RunSettings(t_end=0.1))
     data["emitters"] = [{"position": [0.5, 0.5, 1.1], "direction": [0, 0, -1], "rate": 0.02,
                          "radius": 0.05}]
-    with pytest.raises(SceneFeatureUnsupported) as e:
-        loads_scene(toml_text(data))
-    (em,) = e.value.value
-    assert em["speed"] == pytest.approx(0.02 / (math.pi * 0.05**2), rel=1e-12)
+    (em,) = loads_scene(toml_text(data)).scene.emitters
+    assert em.speed == pytest.approx(0.02 / (math.pi * 0.05**2), rel=1e-12)
+    assert (em.rate, em.size) == (pytest.approx(0.02, rel=1e-15), 0.05)
 
 
 def test_solids_of_a_scene_are_written_relative_to_the_file(tmp_path):

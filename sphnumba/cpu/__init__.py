@@ -48,6 +48,24 @@ def copy_into(dst, host: np.ndarray) -> None:
     np.copyto(dst, host)
 
 
+def write_slice(dst, start: int, host: np.ndarray) -> None:
+    """dst[..., start:start + k] = host (k = host's last axis; same dtype): new particles
+    written after the active ones."""
+    host = np.asarray(host)
+    k = host.shape[-1]
+    if host.dtype != dst.dtype or host.shape[:-1] != dst.shape[:-1] \
+            or start + k > dst.shape[-1]:
+        raise ValueError(f"write_slice: {host.shape} {host.dtype} at {start} into "
+                         f"{dst.shape} {dst.dtype}")
+    dst[..., start:start + k] = host
+
+
+def copy_prefix(n, src, dst) -> None:
+    """dst[..., :n] = src[..., :n] on the backend (arrays of one dtype and leading shape;
+    used when a particle set grows)."""
+    dst[..., :n] = src[..., :n]
+
+
 def synchronize() -> None:
     """Wait for queued work (nothing to wait for on the CPU)."""
 

@@ -64,6 +64,47 @@ def copy_into(dst, host: np.ndarray) -> None:
     dst.copy_to_device(host)
 
 
+def write_slice(dst, start: int, host: np.ndarray) -> None:
+    """dst[..., start:start + k] = host (k = host's last axis; same dtype): one
+    host-to-device copy per row into the contiguous slices of ``dst``."""
+    host = np.ascontiguousarray(host)
+    k = host.shape[-1]
+    shape = tuple(dst.shape)
+    if host.dtype != dst.dtype or host.shape[:-1] != shape[:-1] or start + k > shape[-1]:
+        raise ValueError(f"write_slice: {host.shape} {host.dtype} at {start} into "
+                         f"{dst.shape} {dst.dtype}")
+    if k == 0:
+        return
+    if host.ndim == 1:
+        dst[start:start + k].copy_to_device(host)
+    else:
+        for a in range(host.shape[0]):
+            dst[a, start:start + k].copy_to_device(host[a])
+
+
+@cuda.jit
+def _copy_prefix_vector(n, src, dst):
+    k = cuda.grid(1)
+    if k < n:
+        for a in range(src.shape[0]):
+            dst[a, k] = src[a, k]
+
+
+@cuda.jit
+def _copy_prefix_scalar(n, src, dst):
+    k = cuda.grid(1)
+    if k < n:
+        dst[k] = src[k]
+
+
+def copy_prefix(n, src, dst) -> None:
+    """dst[..., :n] = src[..., :n] on the device (used when a particle set grows)."""
+    if n <= 0:
+        return
+    kernel = _copy_prefix_vector if len(src.shape) == 2 else _copy_prefix_scalar
+    kernel[_blocks(n), TPB](n, src, dst)
+
+
 def synchronize() -> None:
     """Wait for all queued kernels."""
     cuda.synchronize()
@@ -386,6 +427,9 @@ def raw_kernels(dtype) -> dict:
         "link": (_link.py_func, (t.int64, i32, i32, i32)),
         "permute_vector": (_permute_vector.py_func, (t.int64, i32, vec, vec)),
         "permute_scalar": (_permute_scalar.py_func, (t.int64, i32, sca, sca)),
+        "copy_prefix_vector": (_copy_prefix_vector.py_func, (t.int64, vec, vec)),
+        "copy_prefix_scalar": (_copy_prefix_scalar.py_func, (t.int64, sca, sca)),
+        "copy_prefix_int": (_copy_prefix_scalar.py_func, (t.int64, i32, i32)),
         "integrate": (_integrate_kernel(np.dtype(dtype).type).py_func,
                       (t.int64, vec, vec, vec, f, sca, sca, sca)),
         "sum_and_max": (_sum_max_kernel(np.dtype(dtype).type).py_func, (sca, t.int64, sca)),

@@ -55,20 +55,18 @@ class NeighbourSearch:
         self.skin = skin
         self.rebuild_every = rebuild_every
         self.reorder_every = reorder_every
-        n, nc = fluid.n, grid.ncells
+        nc = grid.ncells
         self.gf = be.asarray(grid.float_params(dtype))
         self.gi = be.asarray(grid.int_params())
         self.rank = be.asarray(grid.rank)
         self.counts = be.asarray(np.zeros(nc, np.int32))
         self.start = be.asarray(np.zeros(nc, np.int32))
-        self.cell = be.asarray(np.zeros(n, np.int32))
-        self.local = be.asarray(np.zeros(n, np.int32))
-        self.order = be.asarray(np.zeros(n, np.int32))
         if self.kind == "linked":
             self.head = be.asarray(np.full(nc, -1, np.int32))
-            self.nxt = be.asarray(np.full(n, -1, np.int32))
+        self.resize(fluid.capacity)
         if self.kind == "brute":
-            self._all = (be.asarray(np.zeros(1, np.int32)), be.asarray(np.array([n], np.int32)))
+            self._all = (be.asarray(np.zeros(1, np.int32)),
+                         be.asarray(np.array([fluid.n], np.int32)))
         self.displacement = np.inf  # bound on motion since the last rebuild [m]
         self.since_rebuild = 0
         self.rebuilds = 0
@@ -86,6 +84,24 @@ class NeighbourSearch:
         if self.kind == "linked":
             return self.head, self.nxt
         return self._all
+
+    #: per-particle arrays (allocated at the fluid's capacity)
+    PARTICLE_ARRAYS = ("cell", "local", "order", "nxt")
+
+    def resize(self, capacity: int) -> None:
+        """(Re)allocate the per-particle arrays for ``capacity`` particles (zeros; their
+        content is rebuilt at the next rebuild, which a change of count forces)."""
+        for name in ("cell", "local", "order"):
+            setattr(self, name, self.be.asarray(np.zeros(capacity, np.int32)))
+        if self.kind == "linked":
+            self.nxt = self.be.asarray(np.full(capacity, -1, np.int32))
+
+    def count_changed(self) -> None:
+        """The fluid gained particles: the next ``update`` rebuilds (and the brute-force
+        traversal counts them; one small host-to-device copy, between steps)."""
+        self.displacement = np.inf
+        if self.kind == "brute":
+            self.be.copy_into(self._all[1], np.array([self.fluid.n], np.int32))
 
     def moved(self, distance: float) -> None:
         """Record that no particle moved more than ``distance`` [m] in the last step."""
@@ -153,7 +169,8 @@ class NeighbourSearch:
              "since_rebuild": self.since_rebuild, "rebuilds": self.rebuilds}
         for name in self.STATE_ARRAYS:
             if hasattr(self, name):
-                d[name] = self.be.to_host(getattr(self, name))
+                a = self.be.to_host(getattr(self, name))
+                d[name] = a[: self.fluid.n].copy() if name in self.PARTICLE_ARRAYS else a
         return d
 
     def load_state_dict(self, d: dict) -> None:
@@ -163,7 +180,13 @@ class NeighbourSearch:
                              f"into a {self.strategy!r} search")
         for name in self.STATE_ARRAYS:
             if hasattr(self, name):
-                self.be.copy_into(getattr(self, name), d[name])
+                a, v = getattr(self, name), np.asarray(d[name])
+                if name in self.PARTICLE_ARRAYS and v.shape != tuple(a.shape):
+                    self.be.write_slice(a, 0, v)
+                else:
+                    self.be.copy_into(a, v)
+        if self.kind == "brute":
+            self.be.copy_into(self._all[1], np.array([self.fluid.n], np.int32))
         self.displacement = float(d["displacement"])
         self.since_rebuild = int(d["since_rebuild"])
         self.rebuilds = int(d["rebuilds"])
@@ -171,7 +194,7 @@ class NeighbourSearch:
     def nbytes(self) -> int:
         """Bytes of neighbour-search arrays on the backend."""
         arrs = [self.gf, self.gi, self.rank, self.counts, self.start, self.cell, self.local,
-                self.order]
+                self.order]  # per-particle ones at the fluid's capacity
         if self.kind == "linked":
             arrs += [self.head, self.nxt]
         return sum(int(np.prod(a.shape)) * np.dtype(a.dtype).itemsize for a in arrs)

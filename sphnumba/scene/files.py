@@ -37,8 +37,10 @@ implied by dx and the geometry, and the neighbour grid's cell count.
 
 Solids, a vortex and emitters map onto ``Scene.add_solid(mesh, translate=, scale=,
 rotate=, name=)``, ``Scene.set_vortex(centre=, axis=, strength=, radius=, enabled=)`` and
-``Scene.add_emitter(position=, direction=, speed=, rate=, size=)``; where this version's
-Scene lacks the method, a valid table raises ``SceneFeatureUnsupported``.
+``Scene.add_emitter(position=, direction=, speed=, rate=, size=)`` (emitters first: the
+particle count they add by t_end and the speed of their jets enter the size checks);
+where this version's Scene lacks the method, a valid table raises
+``SceneFeatureUnsupported``.
 """
 
 from __future__ import annotations
@@ -321,16 +323,26 @@ def _scene_from_data(data, base: Path, limits: Limits) -> SceneFile:
                                                 "table with lo and hi [m]")
     run = _run_settings(t)
     scene = Scene.from_dict(d)
+    _add_emitters(scene, emitters)
     check_scene_size(scene, run, limits)  # before solids are sampled
-    _attach(scene, solids, vortex, emitters)
+    _attach(scene, solids, vortex)
     return SceneFile(scene, run, None, solids, vortex, emitters)
 
 
-def _attach(scene: Scene, solids: list[dict], vortex: dict | None, emitters: list[dict]) -> None:
-    """Hand the feature tables to the Scene, or say this version cannot hold them."""
+def _add_emitters(scene: Scene, emitters: list[dict]) -> None:
+    """Hand the emitter tables to the Scene (``Scene.add_emitter``)."""
+    for i, e in enumerate(emitters):
+        try:
+            scene.add_emitter(**e)
+        except SceneError as err:
+            raise SceneFileError(f"emitters[{i}]", e, str(err)) from None
+
+
+def _attach(scene: Scene, solids: list[dict], vortex: dict | None) -> None:
+    """Hand the solid and vortex tables to the Scene, or say this version cannot hold
+    them."""
     wants = [("solids", solids, "add_solid", "solids need sphnumba with mesh support"),
-             ("vortex", vortex, "set_vortex", "a vortex needs sphnumba with vortex forcing"),
-             ("emitters", emitters, "add_emitter", "emitters need sphnumba with emitters")]
+             ("vortex", vortex, "set_vortex", "a vortex needs sphnumba with vortex forcing")]
     for key, value, method, need in wants:
         if value and not hasattr(scene, method):
             raise SceneFeatureUnsupported(key, value, f"{need} (Scene.{method}); this version "
@@ -347,13 +359,12 @@ def _attach(scene: Scene, solids: list[dict], vortex: dict | None, emitters: lis
                 from None
     if vortex:
         scene.set_vortex(**vortex)
-    for e in emitters:
-        scene.add_emitter(**e)
 
 
-def estimate_particles(scene: Scene) -> tuple[float, float]:
+def estimate_particles(scene: Scene, t_end: float = 0.0) -> tuple[float, float]:
     """Upper bounds on the fluid and wall particle counts of ``scene`` (floats, possibly
-    inf), computed from the geometry without sampling anything."""
+    inf), computed from the geometry without sampling anything; with emitters, the
+    fluid count includes what they emit up to ``t_end`` [s]."""
     dx, dim = scene.dx, scene.dim
 
     def cells(lo, hi) -> list[float]:
@@ -366,6 +377,10 @@ def estimate_particles(scene: Scene) -> tuple[float, float]:
     fluid = 0.0
     for b in scene.blocks:
         fluid += math.prod(cells(b.lo, b.hi))
+    if getattr(scene, "emitters", None):
+        from .emitters import emitted_particles
+
+        fluid += emitted_particles(scene, t_end)
     walls = 0.0
     for t in scene.tanks:
         n = cells(t.lo, t.hi)
@@ -378,7 +393,7 @@ def check_scene_size(scene: Scene, run: RunSettings, limits: Limits = DEFAULT_LI
     """Raise SceneFileError if ``scene`` implies more particles or grid cells than
     ``limits`` allow, its blocks overlap tank walls, or its speed of sound is out of range;
     nothing is sampled or allocated."""
-    fluid, walls = estimate_particles(scene)
+    fluid, walls = estimate_particles(scene, run.t_end)
     total = fluid + walls
     if not math.isfinite(total) or total > limits.max_particles:
         raise SceneFileError("dx", scene.dx, f"the scene would hold about {total:.3g} particles "

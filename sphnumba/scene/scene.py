@@ -130,7 +130,9 @@ class Scene:
     domain: (lo, hi) box [m] that every particle must stay in (default: the walls'
     bounding box, extended above open tops); c0: speed of sound [m/s] (default
     10 x max_speed, so that density varies by about 1 %); max_speed: expected largest
-    flow speed [m/s] (default sqrt(2 g H_fall)); gravity [m/s^2].
+    flow speed [m/s] (default sqrt(2 g H_fall), or an emitter's jet speed plus its fall
+    if larger); gravity [m/s^2]; emitters: nozzles adding fluid during the run
+    (``add_emitter``, ``sphnumba.scene.emitters``).
     """
 
     dim: int
@@ -145,6 +147,7 @@ class Scene:
     blocks: list[FluidBlock] = field(default_factory=list)
     tanks: list[BoxTank] = field(default_factory=list)
     name: str = "scene"
+    emitters: list = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if not isinstance(self.dim, numbers.Integral) or isinstance(self.dim, bool) \
@@ -173,6 +176,9 @@ class Scene:
             self.add_block(b)
         for t in tanks:
             self.add_tank(t)
+        emitters, self.emitters = list(self.emitters), []
+        for e in emitters:
+            self.add_emitter(e)
 
     # -- building ---------------------------------------------------------------
     def _box(self, name: str, lo, hi) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -212,6 +218,29 @@ class Scene:
                                    or not 1 <= layers <= 10):
             raise SceneError(f"BoxTank.layers must be an integer 1 .. 10, got {layers!r}")
         self.tanks.append(BoxTank(lo, hi, opened, layers))
+        return self
+
+    def add_emitter(self, emitter=None, *, position=None, direction=None,
+                    speed: float | None = None, rate: float | None = None,
+                    size: float | None = None) -> Scene:
+        """Add a nozzle that emits fluid during the run (an Emitter, or its fields):
+        centre ``position`` [m], jet ``direction``, and two of exit ``speed`` [m/s],
+        volume flow ``rate`` [m^d/s] and nozzle ``size`` (radius in 3D, width in 2D) [m],
+        the third derived. See ``sphnumba.scene.emitters``; returns self."""
+        from .emitters import Emitter, make_emitter
+
+        if isinstance(emitter, Emitter):
+            emitter = dataclasses.asdict(emitter)
+        if isinstance(emitter, dict):
+            emitter = _known_keys("Emitter", {"speed": None, "rate": None, "size": None,
+                                              **emitter}, Emitter)
+            position, direction = emitter["position"], emitter["direction"]
+            speed, rate, size = emitter["speed"], emitter["rate"], emitter["size"]
+        elif emitter is not None:
+            raise SceneError(f"add_emitter takes an Emitter or keyword fields, got "
+                             f"{type(emitter).__name__}")
+        self.emitters.append(make_emitter(self.dim, self.dx, position, direction, speed,
+                                          rate, size))
         return self
 
     def _side(self, s: str) -> str:
@@ -257,6 +286,14 @@ class Scene:
             return self.c0
         g = math.sqrt(sum(x * x for x in self.gravity))
         u = self.max_speed if self.max_speed is not None else math.sqrt(2 * g * self.fall_height())
+        if self.max_speed is None and self.emitters:
+            from .emitters import emitter_max_speed
+
+            up = self.dim - 1
+            faces = [b.lo[up] for b in self.blocks] + [t.lo[up] for t in self.tanks]
+            bottom = min(faces) if faces else None
+            u = max([u] + [emitter_max_speed(e, self.gravity, bottom, up)
+                           for e in self.emitters])
         if u <= 0:
             raise SceneError(
                 "cannot derive the speed of sound: no gravity or no fall height; "
@@ -287,8 +324,12 @@ class Scene:
         for b in self.blocks:
             los.append(np.array(b.lo) - pad)
             his.append(np.array(b.hi) + pad)
+        for e in self.emitters:
+            los.append(np.array(e.position) - e.size - pad)
+            his.append(np.array(e.position) + e.size + pad)
         if not los:
-            raise SceneError("the scene is empty: add a fluid block (Scene.add_block)")
+            raise SceneError("the scene is empty: add a fluid block (Scene.add_block) or an "
+                             "emitter (Scene.add_emitter)")
         return np.min(los, axis=0), np.max(his, axis=0)
 
     def to_dict(self) -> dict:
@@ -305,6 +346,7 @@ class Scene:
                        for i, b in enumerate(d.get("blocks", []))]
         d["tanks"] = [BoxTank(**_known_keys(f"Scene.tanks[{i}]", t, BoxTank))
                       for i, t in enumerate(d.get("tanks", []))]
+        # emitters stay dicts: __post_init__ validates them through add_emitter
         return cls(**d)
 
     # -- particles -------------------------------------------------------------------
@@ -315,8 +357,9 @@ class Scene:
         whatever its ``hydrostatic`` flag: an incompressible fluid at rest has uniform
         density, and the Tait-compressed start would be a density error to remove.
         """
-        if not self.blocks:
-            raise SceneError("the scene has no fluid: add a fluid block (Scene.add_block)")
+        if not self.blocks and not self.emitters:
+            raise SceneError("the scene has no fluid: add a fluid block (Scene.add_block) "
+                             "or an emitter (Scene.add_emitter)")
         dx, dim = self.dx, self.dim
         c0 = self.speed_of_sound()
         rho0 = self.fluid.rho0
@@ -332,8 +375,8 @@ class Scene:
                 r = np.full(pts.shape[1], rho0)
             pos.append(pts)
             rho.append(r)
-        fpos = np.concatenate(pos, axis=1)
-        frho = np.concatenate(rho)
+        fpos = np.concatenate(pos, axis=1) if pos else np.zeros((dim, 0))
+        frho = np.concatenate(rho) if rho else np.zeros(0)
         walls = []
         for t in self.tanks:
             closed = np.ones((dim, 2), dtype=bool)
@@ -352,6 +395,10 @@ class Scene:
                     "enlarge Scene.domain"
                 )
         _check_overlap(self)
+        if self.emitters:
+            from .emitters import check_emitters
+
+            check_emitters(self)
         # Tank walls continue the fluid lattice and fill the kernel support, so each wall
         # particle stands for the lattice volume dx^d.
         bvol = np.full(bpos.shape[1], dx**dim)

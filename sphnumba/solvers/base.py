@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from ..loops.density import make_density_body, make_wall_pressure_body
 from ..loops.forces import make_forces_body
 
@@ -38,10 +40,33 @@ class Solver:
         self.options = {**self.defaults, **options}
         self.validate_options(self.options)
         self.sim = sim
+        self._scratch: dict[str, tuple[bool, object]] = {}
 
     @classmethod
     def validate_options(cls, options: dict) -> None:
         """Raise ValueError naming a bad option value (subclasses extend)."""
+
+    # -- per-particle scratch arrays ---------------------------------------------------
+    def add_scratch(self, name: str, vector: bool = False, dtype=None):
+        """Allocate the per-particle work array ``self.<name>`` (zeros, shape (dim, cap)
+        or (cap,) for the fluid's capacity cap, dtype the run's by default) and register
+        it for ``resize``; returns it. Its content is not kept across a step."""
+        s = self.sim
+        dtype = np.dtype(s.dtype if dtype is None else dtype)
+        self._scratch[name] = (vector, dtype)
+        cap = s.fluid.capacity
+        arr = s.be.asarray(np.zeros((s.dim, cap) if vector else (cap,), dtype=dtype))
+        setattr(self, name, arr)
+        return arr
+
+    def resize(self, capacity: int) -> None:
+        """The fluid now holds up to ``capacity`` particles: reallocate the scratch arrays
+        (``add_scratch``) at that size. A solver keeping other per-particle arrays extends
+        this (fields registered on the fluid grow with it)."""
+        s = self.sim
+        for name, (vector, dtype) in self._scratch.items():
+            shape = (s.dim, capacity) if vector else (capacity,)
+            setattr(self, name, s.be.asarray(np.zeros(shape, dtype=dtype)))
 
     # -- shared arguments -------------------------------------------------------------
     @property

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from ..loops.iisph import make_iisph_predict_body, make_iisph_solve_body
 from .incompressible import IncompressibleSolver
 
@@ -43,8 +41,8 @@ class IISPH(IncompressibleSolver):
                feat["has_boundary"])
         self.predict = sim.be.compile_body(make_iisph_predict_body(*key))
         self.solve = sim.be.compile_body(make_iisph_solve_body(*key))
-        self.rho_adv = sim.be.asarray(np.zeros(sim.fluid.n, dtype=sim.dtype))
-        self.aii = sim.be.asarray(np.zeros(sim.fluid.n, dtype=sim.dtype))
+        self.add_scratch("rho_adv")
+        self.add_scratch("aii")
 
     def solve_pressure(self, dt) -> tuple[int, float, float]:
         """Relaxed Jacobi until the mean compression error <= max_error."""

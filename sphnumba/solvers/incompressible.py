@@ -40,15 +40,15 @@ class IncompressibleSolver(Solver):
 
     def __init__(self, sim, **options):
         super().__init__(sim, **options)
-        be, f = sim.be, sim.fluid
+        be = sim.be
         self.density = self.compile_density(normalise=False, eos=False)
         self.normalise = self.compile_density(normalise=True, eos=False) if sim.shepard else None
         self.nonpressure = self.compile_forces(pressure=False)
         self.pressure_acc = self.compile_pressure_acceleration()
         self.add = be.compile_body(make_add_body(sim.dim))
-        self.acc_p = be.asarray(np.zeros((sim.dim, f.n), dtype=sim.dtype))
-        self.p_new = be.asarray(np.zeros(f.n, dtype=sim.dtype))
-        self.err = be.asarray(np.zeros(f.n, dtype=sim.dtype))
+        self.add_scratch("acc_p", vector=True)
+        self.add_scratch("p_new")
+        self.add_scratch("err")
         self.unconverged_steps = 0
         self._wall_reading = None
 

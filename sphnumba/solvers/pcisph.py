@@ -52,7 +52,7 @@ class PCISPH(IncompressibleSolver):
         self.correct = be.compile_body(make_pcisph_correct_body(
             dim, feat["dtype"], feat["kernel"], feat["traversal"], feat["has_boundary"]))
         self.zero = be.compile_body(make_zero_body(dim, sim.dtype))
-        self.pos_pred = be.asarray(np.zeros((dim, sim.fluid.n), dtype=sim.dtype))
+        self.add_scratch("pos_pred", vector=True)
         sc = sim.scene
         k = prototype_stiffness(sc.kernel, dim, sc.h_factor, sc.dx, sim.prm_host[P.G_NORM])
         m = sc.fluid.rho0 * sc.dx**dim
