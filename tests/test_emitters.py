@@ -267,6 +267,34 @@ def test_capacity_doubles_only_when_needed():
     assert -1e-9 <= excess <= 4 * MASS * (1 + 1e-9)
 
 
+def test_every_neighbour_strategy_finds_the_emitted_particles():
+    # 300 steps at a fixed dt (same entries for all): 6 entries and a reallocation, which
+    # the linked lists (head/next) and the brute-force count must follow like the sort
+    out = {}
+    for strategy in ("zsort", "linked_list", "brute"):
+        sim = s.Simulation(jet_scene(), solver="wcsph", neighbours=strategy, dt=2e-4)
+        for _ in range(300):
+            sim.step()
+        assert sim.fluid.reallocations == 1 and sim.n_fluid == 86
+        out[strategy] = sim.fields()
+    for strategy in ("linked_list", "brute"):
+        # the same sums in another order: float64 rounding only
+        np.testing.assert_allclose(out[strategy]["pos"], out["zsort"]["pos"], rtol=0,
+                                   atol=1e-12)
+        np.testing.assert_allclose(out[strategy]["rho"], out["zsort"]["rho"], rtol=1e-12)
+
+
+def test_both_backends_have_the_growth_helpers():
+    import inspect
+
+    from sphnumba import cpu
+
+    cuda_backend = pytest.importorskip("sphnumba.cuda")
+    for name in ("write_slice", "copy_prefix", "copy_into", "empty", "to_host"):
+        a, b = getattr(cpu, name), getattr(cuda_backend, name)
+        assert list(inspect.signature(a).parameters) == list(inspect.signature(b).parameters)
+
+
 def test_backend_slice_helpers():
     dst = np.zeros((2, 6))
     write_slice(dst, 2, np.arange(6.0).reshape(2, 3))
