@@ -60,6 +60,8 @@ class Simulation:
     skin [m] / rebuild_every / reorder_every: see ``sphnumba.neighbours.search``;
     lattice_normalise: scale W and grad W so that their discrete moments are exact on the
     initial particle lattice (removes a resolution-independent ~1 % pressure bias).
+    A scene's emitters (``Scene.add_emitter``) add particles after steps
+    (``sphnumba.emission``); ``n_fluid`` is the current count.
     """
 
     #: optional ``mark(phase)`` callable; the benchmark uses it to time phases

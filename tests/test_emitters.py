@@ -25,7 +25,13 @@ from sphnumba.cpu import copy_prefix, write_slice
 from sphnumba.io.pysph import pysph_files, read_pysph
 from sphnumba.io.vtk import read_pvd
 from sphnumba.scene.emitters import nozzle_lattice
-from sphnumba.scene.files import RunSettings, SceneFileError, loads_scene, save_scene_file
+from sphnumba.scene.files import (
+    Limits,
+    RunSettings,
+    SceneFileError,
+    loads_scene,
+    save_scene_file,
+)
 
 DX = 0.02  # [m]
 RHO0 = 1000.0  # [kg/m^3]
@@ -361,7 +367,7 @@ def test_emitter_only_scene_file_runs(tmp_path):
         rate = 0.06
         width = 0.06
         [run]
-        t_end = 0.01
+        t_end = 0.05
     """
     sf = loads_scene(text)
     (em,) = sf.scene.emitters
@@ -369,7 +375,10 @@ def test_emitter_only_scene_file_runs(tmp_path):
     sim = s.Simulation(sf.scene, **sf.run.simulation_kwargs())
     assert sim.n_fluid == 3 and sim.c0 == pytest.approx(10 * math.sqrt(1 + 2 * 9.81 * 0.25))
     sim.run(sf.run.t_end)
-    assert sim.n_fluid == 3 * (1 + math.floor(0.01 / DX + 1e-9))
+    assert sim.n_fluid == 3 * (1 + math.floor(0.05 / DX))  # a layer per dx of travel
+    # what the emitters add by t_end counts toward the particle limit (100 s: 15 006)
+    with pytest.raises(SceneFileError, match=r"1.5\d+e\+04 particles \(1.5e\+04 fluid.*emit less"):
+        loads_scene(text, limits=Limits(max_particles=10_000), overrides={"run.t_end": 100.0})
 
 
 def same_bits(a, b) -> bool:

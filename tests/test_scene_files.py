@@ -382,10 +382,10 @@ def test_emitter_derives_the_third_of_speed_rate_and_size():
     scene3 = s.make_case("hydrostatic-tank-3d", dx=0.1)
     data = scene_file_data(scene3, RunSettings(t_end=0.1))
     data["emitters"] = [{"position": [0.5, 0.5, 1.1], "direction": [0, 0, -1], "rate": 0.02,
-                         "radius": 0.05}]
+                         "radius": 0.06}]
     (em,) = loads_scene(toml_text(data)).scene.emitters
-    assert em.speed == pytest.approx(0.02 / (math.pi * 0.05**2), rel=1e-12)
-    assert (em.rate, em.size) == (pytest.approx(0.02, rel=1e-15), 0.05)
+    assert em.speed == pytest.approx(0.02 / (math.pi * 0.06**2), rel=1e-12)
+    assert (em.rate, em.size) == (pytest.approx(0.02, rel=1e-15), 0.06)
 
 
 def test_solids_of_a_scene_are_written_relative_to_the_file(tmp_path):

@@ -398,8 +398,10 @@ def check_scene_size(scene: Scene, run: RunSettings, limits: Limits = DEFAULT_LI
     if not math.isfinite(total) or total > limits.max_particles:
         raise SceneFileError("dx", scene.dx, f"the scene would hold about {total:.3g} particles "
                              f"({fluid:.3g} fluid, {walls:.3g} wall), over the limit of "
-                             f"{limits.max_particles}; increase dx, shrink the blocks and tanks, "
-                             "or raise the limit (--max-particles, Limits.max_particles)")
+                             f"{limits.max_particles}; increase dx, shrink the blocks and tanks"
+                             + (", emit less (rate, t_end)" if getattr(scene, "emitters", None)
+                                else "")
+                             + ", or raise the limit (--max-particles, Limits.max_particles)")
     _check_overlap(scene)
     try:
         c0 = scene.speed_of_sound()
