@@ -140,7 +140,9 @@ class Scene:
     domain: (lo, hi) box [m] that every particle must stay in (default: the walls'
     bounding box, extended above open tops); c0: speed of sound [m/s] (default
     10 x max_speed, so that density varies by about 1 %); max_speed: expected largest
-    flow speed [m/s] (default sqrt(2 g H_fall)); gravity [m/s^2].
+    flow speed [m/s] (default sqrt(2 g H_fall), or an emitter's jet speed plus its fall
+    if larger); gravity [m/s^2]; emitters: nozzles adding fluid during the run
+    (``add_emitter``, ``sphnumba.scene.emitters``).
     """
 
     dim: int
@@ -157,6 +159,7 @@ class Scene:
     name: str = "scene"
     solids: list[Solid] = field(default_factory=list)
     vortex: object | None = None
+    emitters: list = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if not isinstance(self.dim, numbers.Integral) or isinstance(self.dim, bool) \
@@ -194,6 +197,9 @@ class Scene:
             self.add_tank(t)
         for sol in solids:
             self.add_solid(sol)
+        emitters, self.emitters = list(self.emitters), []
+        for e in emitters:
+            self.add_emitter(e)
 
     # -- building ---------------------------------------------------------------
     def _box(self, name: str, lo, hi) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -281,6 +287,27 @@ class Scene:
         load_surface(mesh, dim)
         name = os.path.splitext(os.path.basename(mesh))[0] if name is None else str(name)
         self.solids.append(Solid(mesh, translate, scale, rotate, name, feature_angle))
+    def add_emitter(self, emitter=None, *, position=None, direction=None,
+                    speed: float | None = None, rate: float | None = None,
+                    size: float | None = None) -> Scene:
+        """Add a nozzle that emits fluid during the run (an Emitter, or its fields):
+        centre ``position`` [m], jet ``direction``, and two of exit ``speed`` [m/s],
+        volume flow ``rate`` [m^d/s] and nozzle ``size`` (radius in 3D, width in 2D) [m],
+        the third derived. See ``sphnumba.scene.emitters``; returns self."""
+        from .emitters import Emitter, make_emitter
+
+        if isinstance(emitter, Emitter):
+            emitter = dataclasses.asdict(emitter)
+        if isinstance(emitter, dict):
+            emitter = _known_keys("Emitter", {"speed": None, "rate": None, "size": None,
+                                              **emitter}, Emitter)
+            position, direction = emitter["position"], emitter["direction"]
+            speed, rate, size = emitter["speed"], emitter["rate"], emitter["size"]
+        elif emitter is not None:
+            raise SceneError(f"add_emitter takes an Emitter or keyword fields, got "
+                             f"{type(emitter).__name__}")
+        self.emitters.append(make_emitter(self.dim, self.dx, position, direction, speed,
+                                          rate, size))
         return self
 
     def _side(self, s: str) -> str:
@@ -335,6 +362,14 @@ class Scene:
             return self.c0
         g = math.sqrt(sum(x * x for x in self.gravity))
         u = self.max_speed if self.max_speed is not None else math.sqrt(2 * g * self.fall_height())
+        if self.max_speed is None and self.emitters:
+            from .emitters import emitter_max_speed
+
+            up = self.dim - 1
+            faces = [b.lo[up] for b in self.blocks] + [t.lo[up] for t in self.tanks]
+            bottom = min(faces) if faces else None
+            u = max([u] + [emitter_max_speed(e, self.gravity, bottom, up)
+                           for e in self.emitters])
         if u <= 0:
             raise SceneError(
                 "cannot derive the speed of sound: no gravity or no fall height; "
@@ -371,8 +406,12 @@ class Scene:
             hi[-1] += hi[-1] - lo[-1]  # room above, for fluid held in a mesh container
             los.append(lo - pad)
             his.append(hi + pad)
+        for e in self.emitters:
+            los.append(np.array(e.position) - e.size - pad)
+            his.append(np.array(e.position) + e.size + pad)
         if not los:
-            raise SceneError("the scene is empty: add a fluid block (Scene.add_block)")
+            raise SceneError("the scene is empty: add a fluid block (Scene.add_block) or an "
+                             "emitter (Scene.add_emitter)")
         return np.min(los, axis=0), np.max(his, axis=0)
 
     def to_dict(self) -> dict:
@@ -395,6 +434,7 @@ class Scene:
             d["vortex"] = Vortex(**_known_keys("Scene.vortex", d["vortex"], Vortex))
         d["solids"] = [s if isinstance(s, Solid) else Solid(**_known_keys(
             f"Scene.solids[{i}]", s, Solid)) for i, s in enumerate(d.get("solids", []))]
+        # emitters stay dicts: __post_init__ validates them through add_emitter
         return cls(**d)
 
     def set_vortex(self, centre, strength: float, radius: float, axis=None,
@@ -415,8 +455,9 @@ class Scene:
         whatever its ``hydrostatic`` flag: an incompressible fluid at rest has uniform
         density, and the Tait-compressed start would be a density error to remove.
         """
-        if not self.blocks:
-            raise SceneError("the scene has no fluid: add a fluid block (Scene.add_block)")
+        if not self.blocks and not self.emitters:
+            raise SceneError("the scene has no fluid: add a fluid block (Scene.add_block) "
+                             "or an emitter (Scene.add_emitter)")
         dx, dim = self.dx, self.dim
         c0 = self.speed_of_sound()
         rho0 = self.fluid.rho0
@@ -432,8 +473,8 @@ class Scene:
                 r = np.full(pts.shape[1], rho0)
             pos.append(pts)
             rho.append(r)
-        fpos = np.concatenate(pos, axis=1)
-        frho = np.concatenate(rho)
+        fpos = np.concatenate(pos, axis=1) if pos else np.zeros((dim, 0))
+        frho = np.concatenate(rho) if rho else np.zeros(0)
         walls = []
         for t in self.tanks:
             closed = np.ones((dim, 2), dtype=bool)
@@ -465,6 +506,10 @@ class Scene:
                     f"{first}), where the solid would blow them off; move the fluid block or "
                     f"the solid so that the block's faces stay {gap - 0.5 * dx:.4g} m "
                     "(solid_standoff - dx/2) or more from the solid's surface")
+        if self.emitters:
+            from .emitters import check_emitters
+
+            check_emitters(self)
         # Tank walls continue the fluid lattice and fill the kernel support, so each wall
         # particle stands for the lattice volume dx^d; a solid's single layer of surface
         # particles gets Akinci volumes instead (sphnumba.scene.solids).
