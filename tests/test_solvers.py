@@ -64,13 +64,18 @@ def test_unconverged_solve_says_so_and_never_returns_nan(solver):
     assert all(np.all(np.isfinite(f[k])) for k in ("pos", "vel", "p"))
 
 
-def test_iisph_warm_start_cuts_iterations_at_rest():
+def test_iisph_warm_start_cuts_iterations():
     sc = s.make_case("hydrostatic-tank-2d", dx=0.05)
-    sim = s.Simulation(sc, solver="iisph", dt=2e-3)
-    first = sim.step()["iterations"]
-    for _ in range(5):
-        later = sim.step()["iterations"]
-    assert later < first / 2, (first, later)
+
+    def iterations(warm):
+        sim = s.Simulation(sc, solver="iisph", dt=2e-3,
+                           solver_options={"warm_start": warm, "max_error": 1e-4})
+        return [sim.step()["iterations"] for _ in range(6)]
+
+    cold, warm = iterations(0.0), iterations(0.5)
+    # the pressure that holds the column changes little from step to step: starting
+    # from half of the last one must save iterations once there is a last one
+    assert sum(warm[1:]) < 0.8 * sum(cold[1:]), (cold, warm)
 
 
 @pytest.mark.parametrize("solver", IMPLICIT)
