@@ -203,9 +203,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--h-factor", type=float, default=None, help="h/dx (default: the case's)")
     p.add_argument("--reorder-every", type=int, default=10, help="0: never reorder")
     p.add_argument("--shuffle", action="store_true", help="start from a random order")
+    p.add_argument("--tables", action="store_true",
+                   help="the thesis's tables for its scenes (see sphnumba.bench_tables)")
+    p.add_argument("--scenes", type=int, nargs="+", default=[1, 2, 3, 4],
+                   help="thesis scenes for --tables")
+    p.add_argument("--out", default=None, help="folder for --tables' Markdown and CSV")
     p.add_argument("--csv", default=None)
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
+    if a.tables:
+        from .bench_tables import markdown, run_tables
+
+        solvers = a.solver if a.solver != ["wcsph"] else ["wcsph", "pcisph", "iisph"]
+        rows = run_tables(a.scenes, solvers, a.backend, a.steps, a.out)
+        print(json.dumps(machine()))
+        print(markdown(rows))
+        return 0
     rows = []
     for n in a.sizes:
         for be in a.backend:
