@@ -54,7 +54,7 @@ def main() -> int:
     rows = []
     for n in a.sizes:
         for solver in ("wcsph", "pcisph", "iisph"):
-            opts = {"max_error": 1e-3} if solver == "pcisph" else {}
+            opts = {}  # defaults: PCISPH 1 % max, IISPH 0.1 % mean compression
             rows.append(ours(solver, n, a.stop_at, **opts))
             print(json.dumps(rows[-1]), flush=True)
     if not a.no_peer:

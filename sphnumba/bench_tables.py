@@ -48,7 +48,22 @@ def _steps_per_s(sim, steps: int) -> float:
 
 
 def measure(case: str, solver: str, backend: str, steps: int = 10) -> dict:
-    """One row of the table (see the module docstring)."""
+    """One row of the table (see the module docstring); a run that fails (NaN, particles
+    leaving the domain) gives a row saying where it broke instead of numbers."""
+    from .simulation import SimulationError
+
+    try:
+        return _measure(case, solver, backend, steps)
+    except SimulationError as e:
+        from .scene.cases import make_case
+
+        b = make_case(case).build()
+        return {"scene": case, "n_fluid": b.n_fluid, "n_solid": b.n_wall, "solver": solver,
+                "backend": backend, "failed": str(e).split(" or became NaN")[0],
+                "thesis": THESIS.get((case, solver), "")}
+
+
+def _measure(case: str, solver: str, backend: str, steps: int) -> dict:
     from .bench import PhaseTimer
     from .neighbours.check import neighbour_stats
     from .scene.cases import make_case
@@ -94,7 +109,8 @@ COLUMNS = [("scene", "scene"), ("n_fluid", "fluid"), ("n_solid", "solid"), ("sol
            ("backend", "backend"), ("ms_grid", "grid [ms]"), ("ms_neighbours", "neigh. [ms]"),
            ("ms_brute_neighbours", "brute neigh. [ms]"), ("ms_step", "step [ms]"),
            ("fps_every_10", "steps/s, grid every 10"), ("fps_every_step", "steps/s, every step"),
-           ("fps_brute", "steps/s, brute"), ("thesis", "thesis (grid / neigh. / sim; FPS)")]
+           ("fps_brute", "steps/s, brute"), ("thesis", "thesis (grid / neigh. / sim; FPS)"),
+           ("failed", "failed")]
 
 
 def markdown(rows: list[dict]) -> str:
