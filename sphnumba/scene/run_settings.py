@@ -96,8 +96,9 @@ class RunSettings:
 
 
 def _solver_option_defaults(solver: str) -> dict[str, Any]:
-    """Named keyword parameters (and defaults) of the solver class's constructors."""
-    out: dict[str, Any] = {}
+    """The solver's options and defaults (``Solver.defaults``), plus any named keyword
+    parameters of its constructors."""
+    out: dict[str, Any] = dict(getattr(SOLVERS[solver], "defaults", {}) or {})
     for klass in SOLVERS[solver].__mro__:
         init = klass.__dict__.get("__init__")
         if init is None:

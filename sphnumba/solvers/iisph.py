@@ -15,7 +15,8 @@ from .incompressible import IncompressibleSolver
 
 class IISPH(IncompressibleSolver):
     """IISPH: options max_error (mean compression, default 0.1 %), max_iterations (100),
-    min_iterations (2), omega (Jacobi relaxation, 0.5), warm_start (factor on the last
+    min_iterations (2), omega (Jacobi relaxation; default 0.5 in 2D, 0.25 in 3D),
+    warm_start (factor on the last
     step's pressure, 0.5 as in Ihmsen et al.)."""
 
     name = "iisph"
@@ -26,13 +27,17 @@ class IISPH(IncompressibleSolver):
     # overestimates the response and the Jacobi sweep became noisy (vmax 0.29 m/s in the
     # 2D tank at rest against 0.06 m/s with plain mirroring)
     wall_model = "mirror"
-    defaults = {**IncompressibleSolver.defaults, "omega": 0.5, "warm_start": 0.5}
+    # omega None: 0.5 in 2D (Ihmsen et al.), 0.25 in 3D, where h = 1.3 dx gives ~74
+    # neighbours and the relaxed Jacobi sweep with 0.5 diverged in the first steps of the
+    # 3D dam break (0.25 and 0.1 converged)
+    defaults = {**IncompressibleSolver.defaults, "omega": None, "warm_start": 0.5}
 
     @classmethod
     def validate_options(cls, options: dict) -> None:
         super().validate_options(options)
         w = options["omega"]
-        if not (isinstance(w, (int, float)) and math.isfinite(w) and 0 < w <= 1):
+        if w is not None and not (isinstance(w, (int, float)) and math.isfinite(w)
+                                  and 0 < w <= 1):
             raise ValueError(f"omega (Jacobi relaxation) must lie in (0, 1], got {w!r}")
         ws = options["warm_start"]
         if not (isinstance(ws, (int, float)) and math.isfinite(ws) and 0 <= ws <= 1):
@@ -41,6 +46,8 @@ class IISPH(IncompressibleSolver):
 
     def __init__(self, sim, **options):
         super().__init__(sim, **options)
+        if self.options["omega"] is None:
+            self.options["omega"] = 0.5 if sim.dim == 2 else 0.25
         feat = self._features()
         key = (feat["dim"], feat["dtype"], feat["kernel"], feat["traversal"],
                feat["has_boundary"])
