@@ -185,3 +185,24 @@ def test_fifty_steps_equal_cpu_in_float64(solver):
     fa, fb = a.fields(), b.fields()
     for k in ("pos", "vel"):
         assert np.abs(fa[k] - fb[k]).max() <= 1e-8 * np.abs(fa[k]).max(), k
+
+
+@pytest.mark.gpu
+@pytest.mark.parametrize("solver", ["wcsph", "pcisph", "iisph"])
+def test_mesh_solid_and_vortex_scene_equals_cpu(solver):
+    # the thesis's scene 02 (a sphere sampled from its mesh in the tank, 13200 + 18997
+    # particles) with a vortex switched on: every solver, CPU = GPU in float64 after
+    # five steps with the same dt (only the summation order differs)
+    sc = s.make_case("thesis-02")
+    c = sc.dx * 24
+    sc.set_vortex(centre=(c, c, c), strength=4.0, radius=10 * sc.dx, axis=(0, 0, 1))
+    opts = {} if solver == "wcsph" else {"min_iterations": 5, "max_iterations": 5}
+    a = s.Simulation(sc, solver=solver, backend="cpu", dtype="float64", solver_options=opts)
+    b = s.Simulation(sc, solver=solver, backend="cuda", dtype="float64", solver_options=opts)
+    for _ in range(5):
+        b.dt = a.dt
+        a.step()
+        b.step()
+    fa, fb = a.fields(), b.fields()
+    for k in ("pos", "vel"):
+        assert np.abs(fa[k] - fb[k]).max() <= 1e-9 * np.abs(fa[k]).max(), k

@@ -9,6 +9,7 @@ on the simulator's arrays).
 
 from __future__ import annotations
 
+import os
 from functools import cache, lru_cache
 
 import numpy as np
@@ -24,7 +25,25 @@ cuda = import_numba_cuda()
 
 NAME = "cuda"
 SIMULATOR = bool(config.ENABLE_CUDASIM)
-TPB = 128  # threads per block of the per-particle kernels
+
+def _threads_per_block() -> int:
+    """Threads per block of the per-particle kernels: 128, or ``SPHNUMBA_CUDA_TPB``
+    (a power of two from 32 to 1024; the block reductions need a power of two)."""
+    v = os.environ.get("SPHNUMBA_CUDA_TPB", "128")
+    try:
+        tpb = int(v)
+    except ValueError:
+        tpb = 0
+    if tpb < 32 or tpb > 1024 or tpb & (tpb - 1):
+        raise ValueError(f"SPHNUMBA_CUDA_TPB={v!r}: use a power of two from 32 to 1024 "
+                         "(or unset it for 128)")
+    return tpb
+
+
+TPB = _threads_per_block()
+# Approximate division and square root in the neighbour gathers (``SPHNUMBA_CUDA_FASTMATH=1``;
+# off by default: measured in docs/performance.md, it changes results at float32 rounding).
+FASTMATH = os.environ.get("SPHNUMBA_CUDA_FASTMATH", "0") == "1"
 # Under the simulator, helpers that take arrays run as plain Python on its arrays.
 _particle_cell = particle_cell.py_func if SIMULATOR else particle_cell
 SCAN_TPB = 1024  # threads per block of the scan
@@ -169,7 +188,7 @@ def kernel_function(body, name: str | None = None):
 def compile_body(body, name: str | None = None):
     """Wrap a per-particle body in a one-thread-per-particle kernel; ``launch(n, *args)``."""
     fn = kernel_function(body, name)
-    return _Launcher(cuda.jit(fn), fn.__name__)
+    return _Launcher(cuda.jit(fastmath=FASTMATH)(fn) if FASTMATH else cuda.jit(fn), fn.__name__)
 
 
 @cuda.jit
