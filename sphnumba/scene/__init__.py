@@ -2,9 +2,10 @@
 
 from .emitters import Emitter
 from .mesh import MeshError
+from .obstacles import BoxObstacle
 from .particles import ParticleScene
 from .scene import BoxTank, Fluid, FluidBlock, Scene, SceneError
 from .solids import Solid, data_mesh
 
 __all__ = ["Scene", "Fluid", "FluidBlock", "BoxTank", "SceneError", "ParticleScene", "Solid",
-           "MeshError", "data_mesh", "Emitter"]
+           "MeshError", "data_mesh", "Emitter", "BoxObstacle"]

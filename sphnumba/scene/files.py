@@ -16,6 +16,7 @@ last axis up)::
     [fluid]      rho0 [kg/m^3], nu [m^2/s], alpha, wall_alpha (optional)
     [[blocks]]   lo, hi [m], hydrostatic (bool)            fluid boxes
     [[tanks]]    lo, hi [m], open (sides), layers (1..10)  box tanks of wall particles
+    [[obstacles]] lo, hi [m], layers (1..10)               solid boxes of wall particles
     [[solids]]   mesh (path relative to this file), translate [m], scale, rotate [deg]
     [vortex]     centre [m], axis (3D only), strength [1/s], radius [m], enabled
     [[emitters]] position [m], direction, two of speed [m/s] / rate [m^d/s] /
@@ -118,12 +119,13 @@ def _run_settings(t: Table) -> RunSettings:
 
 # -- the scene ------------------------------------------------------------------------
 _TOP_KEYS = ("format", "name", "dim", "dx", "h_factor", "kernel", "gravity", "c0",
-             "max_speed", "domain", "fluid", "blocks", "tanks", "solids", "vortex", "emitters",
-             "run")
+             "max_speed", "domain", "fluid", "blocks", "tanks", "obstacles", "solids", "vortex",
+             "emitters", "run")
 _SCENE_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
 _FLUID_KEYS = ("rho0", "nu", "alpha", "wall_alpha")
 _BLOCK_KEYS = ("lo", "hi", "hydrostatic")
 _TANK_KEYS = ("lo", "hi", "open", "layers")
+_OBSTACLE_KEYS = ("lo", "hi", "layers")
 _SOLID_KEYS = ("mesh", "translate", "scale", "rotate", "name")
 _VORTEX_KEYS = ("centre", "axis", "strength", "radius", "enabled")
 _EMITTER_KEYS = ("position", "direction", "speed", "rate", "radius", "width")
@@ -317,6 +319,12 @@ def _scene_from_data(data, base: Path, limits: Limits) -> SceneFile:
                        layers=None if k.get("layers") is None else
                        integer(k.at("layers"), k.get("layers"), 1, 10))
                   for k in t.tables("tanks", _TANK_KEYS, limits)]
+    obstacles = [dict(zip(("lo", "hi"), _box(o, dim, dx), strict=True),
+                      layers=None if o.get("layers") is None else
+                      integer(o.at("layers"), o.get("layers"), 1, 10))
+                 for o in t.tables("obstacles", _OBSTACLE_KEYS, limits)]
+    if obstacles:  # only then, so that a Scene without obstacles reads the data as before
+        d["obstacles"] = obstacles
     solids = _solids(t, dim, base, limits)
     vortex = _vortex(t, dim)
     emitters = _emitters(t, dim, limits)
@@ -388,6 +396,9 @@ def estimate_particles(scene: Scene, t_end: float = 0.0) -> tuple[float, float]:
         n = cells(t.lo, t.hi)
         lay = t.layers or scene.default_layers()
         walls += math.prod(x + 2 * lay for x in n) - (0.0 if math.inf in n else math.prod(n))
+    for o in getattr(scene, "obstacles", None) or []:
+        walls += math.prod(max(1.0, round((h - l) / dx)) for l, h in zip(o.lo, o.hi,
+                                                                          strict=True))
     for sol in getattr(scene, "solids", None) or []:
         walls += _solid_bound(sol, dim, dx)
     return fluid, walls
@@ -580,6 +591,7 @@ COMMENTS = {
     "tanks.lo": "inner faces of the tank [m]",
     "tanks.open": "sides without a wall: " + ", ".join(SIDES[3]) + ", top, bottom, ...",
     "tanks.layers": "wall thickness in particles, 1 .. 10",
+    "obstacles.lo": "faces of a solid box [m]",
     "solids.mesh": "path relative to this file",
     "solids.rotate": "degrees about x, y, z",
     "vortex.strength": "angular velocity [1/s]",
@@ -604,7 +616,7 @@ HEADER = f"""sphnumba scene file (format {FORMAT}); SI units, the last axis poin
 Run it with: sphnumba run THIS_FILE.toml   (options given there override [run])
 Optional keys not shown: c0, max_speed, domain = {{ lo = [...], hi = [...] }},
 fluid.wall_alpha, tanks.layers, run.dt, run.dtype, [run.solver_options],
-[[solids]], [vortex], [[emitters]] (see sphnumba/scene/files.py)."""
+[[obstacles]], [[solids]], [vortex], [[emitters]] (see sphnumba/scene/files.py)."""
 
 
 def _rel(path: str, base: Path) -> str:
@@ -672,6 +684,10 @@ def scene_file_data(scene: Scene, run: RunSettings, base_dir: str | os.PathLike 
     out["tanks"] = [{"lo": list(t["lo"]), "hi": list(t["hi"]), "open": list(t["open"]),
                      **({"layers": t["layers"]} if t["layers"] is not None else {})}
                     for t in d["tanks"]]
+    if d.get("obstacles"):
+        out["obstacles"] = [{"lo": list(o["lo"]), "hi": list(o["hi"]),
+                             **({"layers": o["layers"]} if o["layers"] is not None else {})}
+                            for o in d["obstacles"]]
     out.update(_feature_data(scene, Path(base_dir)))
     r = {f.name: getattr(run, f.name) for f in dataclasses.fields(RunSettings)
          if not f.name.startswith("output") and f.name != "solver_options"

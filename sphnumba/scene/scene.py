@@ -20,6 +20,7 @@ import numpy as np
 from ..physics.eos import hydrostatic_density
 from ..physics.kernels import KERNELS
 from .lattice import lattice_points, shell_points
+from .obstacles import BoxObstacle, obstacle_points
 from .solids import (
     Solid,
     akinci_volumes,
@@ -142,7 +143,8 @@ class Scene:
     10 x max_speed, so that density varies by about 1 %); max_speed: expected largest
     flow speed [m/s] (default sqrt(2 g H_fall), or an emitter's jet speed plus its fall
     if larger); gravity [m/s^2]; emitters: nozzles adding fluid during the run
-    (``add_emitter``, ``sphnumba.scene.emitters``).
+    (``add_emitter``, ``sphnumba.scene.emitters``); obstacles: solid boxes of wall
+    particles standing in the flow (``add_obstacle``, ``sphnumba.scene.obstacles``).
     """
 
     dim: int
@@ -160,6 +162,7 @@ class Scene:
     solids: list[Solid] = field(default_factory=list)
     vortex: object | None = None
     emitters: list = field(default_factory=list)
+    obstacles: list[BoxObstacle] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if not isinstance(self.dim, numbers.Integral) or isinstance(self.dim, bool) \
@@ -197,6 +200,9 @@ class Scene:
             self.add_tank(t)
         for sol in solids:
             self.add_solid(sol)
+        obstacles, self.obstacles = list(self.obstacles), []
+        for o in obstacles:
+            self.add_obstacle(o)
         emitters, self.emitters = list(self.emitters), []
         for e in emitters:
             self.add_emitter(e)
@@ -287,6 +293,28 @@ class Scene:
         load_surface(mesh, dim)
         name = os.path.splitext(os.path.basename(mesh))[0] if name is None else str(name)
         self.solids.append(Solid(mesh, translate, scale, rotate, name, feature_angle))
+        return self
+
+    def add_obstacle(self, obstacle: BoxObstacle | None = None, *, lo=None, hi=None,
+                     layers: int | None = None) -> Scene:
+        """Add a solid box of wall particles with faces lo..hi [m] (a BoxObstacle, or
+        its corners), e.g. a block on a tank's floor; see ``sphnumba.scene.obstacles``.
+        Each side must be at least dx; returns self."""
+        if obstacle is None:
+            obstacle = BoxObstacle(lo, hi, layers)
+        elif isinstance(obstacle, dict):
+            obstacle = BoxObstacle(**_known_keys("BoxObstacle", obstacle, BoxObstacle))
+        lo, hi = self._box("BoxObstacle", obstacle.lo, obstacle.hi)
+        if min(h - l for l, h in zip(lo, hi, strict=True)) < self.dx:
+            raise SceneError(f"BoxObstacle {lo}..{hi} is thinner than dx = {self.dx}: make "
+                             "each side at least dx")
+        layers = obstacle.layers
+        if layers is not None and (not isinstance(layers, int) or isinstance(layers, bool)
+                                   or not 1 <= layers <= 10):
+            raise SceneError(f"BoxObstacle.layers must be an integer 1 .. 10, got {layers!r}")
+        self.obstacles.append(BoxObstacle(lo, hi, layers))
+        return self
+
     def add_emitter(self, emitter=None, *, position=None, direction=None,
                     speed: float | None = None, rate: float | None = None,
                     size: float | None = None) -> Scene:
@@ -354,6 +382,7 @@ class Scene:
         top = max(b.hi[up] for b in self.blocks)
         bottoms = [b.lo[up] for b in self.blocks] + [t.lo[up] for t in self.tanks]
         bottoms += [float(solid_bounds(s, self.dim)[0][up]) for s in self.solids]
+        bottoms += [o.lo[up] for o in self.obstacles]
         return top - min(bottoms)
 
     def speed_of_sound(self) -> float:
@@ -406,6 +435,9 @@ class Scene:
             hi[-1] += hi[-1] - lo[-1]  # room above, for fluid held in a mesh container
             los.append(lo - pad)
             his.append(hi + pad)
+        for o in self.obstacles:
+            los.append(np.array(o.lo) - pad)
+            his.append(np.array(o.hi) + pad)
         for e in self.emitters:
             los.append(np.array(e.position) - e.size - pad)
             his.append(np.array(e.position) + e.size + pad)
@@ -434,6 +466,9 @@ class Scene:
             d["vortex"] = Vortex(**_known_keys("Scene.vortex", d["vortex"], Vortex))
         d["solids"] = [s if isinstance(s, Solid) else Solid(**_known_keys(
             f"Scene.solids[{i}]", s, Solid)) for i, s in enumerate(d.get("solids", []))]
+        d["obstacles"] = [o if isinstance(o, BoxObstacle) else BoxObstacle(**_known_keys(
+            f"Scene.obstacles[{i}]", o, BoxObstacle)) for i, o in enumerate(d.get("obstacles",
+                                                                               []))]
         # emitters stay dicts: __post_init__ validates them through add_emitter
         return cls(**d)
 
@@ -481,7 +516,12 @@ class Scene:
             for s in t.open:
                 closed["xyz".index(s[0]), 0 if s[1] == "-" else 1] = False
             walls.append(shell_points(t.lo, t.hi, dx, t.layers or self.default_layers(), closed))
-        n_tank = sum(w.shape[1] for w in walls)
+        vols = [np.full(w.shape[1], dx**dim) for w in walls]
+        for o in self.obstacles:
+            p, v = obstacle_points(o.lo, o.hi, dx, o.layers or self.default_layers())
+            walls.append(p)
+            vols.append(v)
+        n_lattice = sum(w.shape[1] for w in walls)
         samples = [solid_samples(s, dim, dx) for s in self.solids]
         walls += samples
         bpos = np.concatenate(walls, axis=1) if walls else np.zeros((dim, 0))
@@ -511,12 +551,13 @@ class Scene:
 
             check_emitters(self)
         # Tank walls continue the fluid lattice and fill the kernel support, so each wall
-        # particle stands for the lattice volume dx^d; a solid's single layer of surface
-        # particles gets Akinci volumes instead (sphnumba.scene.solids).
-        bvol = np.full(bpos.shape[1], dx**dim)
+        # particle stands for the lattice volume dx^d (an obstacle's, for its own lattice
+        # cell); a solid's single layer of surface particles gets Akinci volumes instead
+        # (sphnumba.scene.solids).
+        bvol = np.concatenate(vols + [np.zeros(bpos.shape[1] - n_lattice)])
         if self.solids:
             vol = akinci_volumes(bpos, lo, hi, self.kernel, self.h_factor, dx)
-            bvol[n_tank:] = vol[n_tank:]
+            bvol[n_lattice:] = vol[n_lattice:]
         return BuiltScene(self, fpos, frho, frho * dx**dim, bpos, bvol, c0, lo, hi)
 
 
@@ -539,7 +580,8 @@ def _known_keys(name: str, d, cls) -> dict:
 
 
 def _check_overlap(scene: Scene) -> None:
-    """Each fluid block must lie inside a tank's inner box or clear of its walls."""
+    """Each fluid block must lie inside a tank's inner box or clear of its walls, and
+    outside every obstacle."""
     eps = 1e-9 * scene.dx
     for i, b in enumerate(scene.blocks):
         for j, t in enumerate(scene.tanks):
@@ -553,6 +595,14 @@ def _check_overlap(scene: Scene) -> None:
                     f"fluid block blocks[{i}] {b.lo}..{b.hi} overlaps the walls of tank "
                     f"tanks[{j}] {t.lo}..{t.hi}; "
                     "keep fluid blocks inside the tank's inner faces"
+                )
+        for j, o in enumerate(scene.obstacles):
+            if all(b.lo[a] < o.hi[a] - eps and b.hi[a] > o.lo[a] + eps
+                   for a in range(scene.dim)):
+                raise SceneError(
+                    f"fluid block blocks[{i}] {b.lo}..{b.hi} overlaps obstacle "
+                    f"obstacles[{j}] {o.lo}..{o.hi}; keep fluid blocks outside obstacles "
+                    "(a block may touch an obstacle's face)"
                 )
 
 
