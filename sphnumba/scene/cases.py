@@ -8,6 +8,8 @@ Geometry (SI units, last axis up):
   2a = 1 m high, against the left wall of an open tank 6a long, so the front travels
   5a before the far wall. Default dx = a/50.
 - ``dam-break-3d``: the same column across a box 6a x a x 3a.
+- ``dam-break-obstacle-3d``: the MARIN dam break with a box on the floor (Kleefsman et
+  al. 2005, SPHERIC test 2; ``sphnumba.scene.marin``). Default dx = 0.55 m / 20.
 - ``splishsplash-dam-break-3d``: SPlisHSPlasH's DamBreakModel scene (a 1 m cube of
   water in the corner of a closed 4 x 1.5 x 3 m box), for side-by-side timings.
 """
@@ -61,6 +63,12 @@ def splishsplash_dam_break(dx: float | None = None, **kw) -> Scene:
     return s
 
 
+def _marin(dx: float | None = None, **kw) -> Scene:
+    from .marin import marin_dam_break
+
+    return marin_dam_break(dx, **kw)
+
+
 def _thesis(k: int, dx: float | None = None, **kw) -> Scene:
     from .thesis import thesis
 
@@ -72,6 +80,7 @@ CASES: dict[str, Callable[..., Scene]] = {
     "hydrostatic-tank-3d": lambda dx=None, **kw: hydrostatic_tank(3, dx, **kw),
     "dam-break-2d": lambda dx=None, **kw: dam_break(2, dx, **kw),
     "dam-break-3d": lambda dx=None, **kw: dam_break(3, dx, **kw),
+    "dam-break-obstacle-3d": _marin,
     "splishsplash-dam-break-3d": splishsplash_dam_break,
     **{f"thesis-0{k}": functools.partial(_thesis, k) for k in (1, 2, 3, 4)},
 }
@@ -81,6 +90,7 @@ DESCRIPTIONS = {
     "hydrostatic-tank-3d": "water 1 m deep at rest in an open 1 x 1 m tank (3D)",
     "dam-break-2d": "Martin & Moyce 1952 column a=0.5 m, 2a high, tank 6a long (2D)",
     "dam-break-3d": "the same column across a 6a x a x 3a box (3D)",
+    "dam-break-obstacle-3d": "MARIN dam break, 0.55 m deep, onto a box (Kleefsman 2005), 3D",
     "splishsplash-dam-break-3d": "SPlisHSPlasH DamBreakModel: 1 m cube in a 4x1.5x3 m box",
     "thesis-01": "thesis scene 01: 4096 fluid particles dropping in a closed box",
     "thesis-02": "thesis scene 02: a column, a sphere in its path (13 200 fluid)",
