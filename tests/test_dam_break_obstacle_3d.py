@@ -102,6 +102,9 @@ def test_obstacle_keeps_layers_and_refuses_bad_boxes():
     sc.add_block(lo=(0.8, 0.0, 0.0), hi=(2.0, 1.0, 0.5))
     assert sc.build().n_fluid == 12 * 10 * 5
     assert s.Scene.from_dict(sc.to_dict()) == sc
+    explicit = s.ParticleScene(dim=3, dx=0.1, fluid_pos=np.full((3, 1), 0.5), c0=10.0)
+    with pytest.raises(SceneError, match="obstacles cannot be added"):
+        explicit.add_obstacle(lo=(0, 0, 0), hi=(1, 1, 1))
 
 
 def test_record_columns_are_in_probe_order():

@@ -87,6 +87,11 @@ class ParticleScene(Scene):
         raise SceneError("a ParticleScene holds explicit particles; tanks cannot be added "
                          "(pass their particles as wall_pos)")
 
+    def add_obstacle(self, *args, **kw) -> Scene:
+        """Not available: a ParticleScene holds explicit particles only."""
+        raise SceneError("a ParticleScene holds explicit particles; obstacles cannot be "
+                         "added (pass their particles as wall_pos)")
+
     def fall_height(self) -> float:
         """Vertical extent of the fluid [m]: lowest to highest particle plus one dx (the
         particles sit dx/2 inside the faces of the volume they fill)."""

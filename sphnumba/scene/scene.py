@@ -466,9 +466,9 @@ class Scene:
             d["vortex"] = Vortex(**_known_keys("Scene.vortex", d["vortex"], Vortex))
         d["solids"] = [s if isinstance(s, Solid) else Solid(**_known_keys(
             f"Scene.solids[{i}]", s, Solid)) for i, s in enumerate(d.get("solids", []))]
-        d["obstacles"] = [o if isinstance(o, BoxObstacle) else BoxObstacle(**_known_keys(
-            f"Scene.obstacles[{i}]", o, BoxObstacle)) for i, o in enumerate(d.get("obstacles",
-                                                                               []))]
+        d["obstacles"] = [o if isinstance(o, BoxObstacle) else BoxObstacle(
+            **_known_keys(f"Scene.obstacles[{i}]", o, BoxObstacle))
+            for i, o in enumerate(d.get("obstacles", []))]
         # emitters stay dicts: __post_init__ validates them through add_emitter
         return cls(**d)
 
