@@ -17,6 +17,7 @@ from .physics.eos import tait_stiffness
 from .physics.kernels import kernel_shape, lattice_moments
 from .scene.scene import Scene
 from .solvers import solver_class
+from .start_checks import check_coincident, check_start_density
 from .state import ParticleSet
 from .steplog import StepLog
 
@@ -107,6 +108,7 @@ class Simulation:
         self.options = dict(skin=skin, rebuild_every=rebuild_every, reorder_every=reorder_every)
 
         built = scene.build(compressible=cls.acoustic_cfl)
+        check_coincident(built.fluid_pos, scene.dx)  # before compiling anything
         self.built = built
         self.dim = scene.dim
         self.c0 = built.c0
@@ -135,6 +137,7 @@ class Simulation:
         vmax0 = 0.0 if v0 is None or v0.size == 0 else float(np.sqrt((v0**2).sum(axis=0)).max())
         self.dt = self.fixed_dt or self.solver.time_step(self._speed_bound(vmax0), g)
         self.neigh.update(force=True)
+        check_start_density(self)
         self.solver.prime()
         self._wall_time = 0.0
 
