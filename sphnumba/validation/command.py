@@ -37,6 +37,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-figures", dest="figures", action="store_false",
                    help="no PNG figures (matplotlib not needed)")
     p.add_argument("--list", action="store_true", help="list the cases and exit")
+    p.add_argument("--stability", action="store_true",
+                   help="run the stability suite instead (hard cases, CFL and time-step "
+                        "sweeps): writes stability.md and stability.csv")
 
 
 def _meta(args, solvers: list[str]) -> dict:
@@ -59,6 +62,10 @@ def run_command(args, cases: dict | None = None) -> int:
     from .report import ReportWriter
     from .runner import run_suite
 
+    if getattr(args, "stability", False):
+        from .stability_report import run_stability_command
+
+        return run_stability_command(args)
     registry = cases if cases is not None else all_cases()
     if args.list:
         width = max(len(k) for k in registry)
