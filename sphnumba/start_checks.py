@@ -94,8 +94,8 @@ def check_start_density(sim, limit: float = START_DENSITY_LIMIT) -> None:
     rho0 anywhere (one density pass of its solver; call after the neighbour search is
     built and before the first step)."""
     f = sim.fluid
-    if f.n == 0:
-        return
+    if f.n == 0 or getattr(sim.solver, "density", None) is None:
+        return  # nothing to check, or a solver without the shared density pass
     sim.solver.density_pass()
     rho = f.host("rho_sum" if sim.shepard else "rho")
     rho0 = sim.scene.fluid.rho0

@@ -198,8 +198,11 @@ def run_stability(mode: str, solvers: list[str], backends: list[str],
                     o.last_safe = o.setting if o.passed else "none"
                     rows = [o]
                 for o in rows:
+                    then = (f"; then {o.breakdown_reason}" if o.breakdown
+                            and o.breakdown_reason != o.reason else "")
                     log(f"{'ok  ' if o.passed else 'FAIL'} {o.case} {o.solver}/{o.backend} "
-                        f"{o.setting} ({o.wall_s:.1f} s){': ' + o.reason if o.reason else ''}")
+                        f"{o.setting} ({o.wall_s:.1f} s){': ' + o.reason if o.reason else ''}"
+                        f"{then}")
                 outcomes += rows
                 if on_rows is not None:
                     on_rows(rows)
