@@ -50,4 +50,23 @@ if [ "$what" = b ]; then
     --sizes 16e6 --backend cuda --steps 10 --json "$OUT/bench_tank16m.json" \
     > "$OUT/bench_tank16m.txt" 2>&1; tail -3 "$OUT/bench_tank16m.txt"
 fi
+if [ "$what" = c ]; then
+  python -m pip install --no-deps --no-index -q .wheels/*.whl > /dev/null 2>&1  # meshio (carried)
+  mkdir -p "$OUT/c"
+  timeout 60 python benchmarks/gpu_floors.py --size 1e4 --json "$OUT/c/floors_1e4.json" \
+    > "$OUT/c/floors_1e4.txt" 2>&1; grep -E "ms_|launch|per_particle|per_step" "$OUT/c/floors_1e4.txt"
+  timeout 60 python benchmarks/step_profile.py --size 1e4 --top 25 > "$OUT/c/profile_1e4.txt" 2>&1
+  head -45 "$OUT/c/profile_1e4.txt"
+  SPHNUMBA_CUDA_FASTMATH=1 timeout 150 python -m pytest -q -m "cuda or gpu" tests/test_cuda_backend.py \
+    -k "one_step_equals_cpu or fifty or implicit_solver_step" -rA --tb=line -p no:cacheprovider \
+    > "$OUT/c/gpu_tests_fastmath.txt" 2>&1
+  grep -E "^(PASSED|FAILED|ERROR)|passed|failed" "$OUT/c/gpu_tests_fastmath.txt" | tail -14
+  timeout 150 python -m sphnumba.cli bench --tables --scenes 1 2 4 3 --solver pcisph \
+    --backend cuda --steps 10 --out "$OUT/c/tables_pcisph" > "$OUT/c/tables_pcisph.txt" 2>&1
+  tail -7 "$OUT/c/tables_pcisph.txt"
+  timeout $(( $(left) - 10 )) python -m sphnumba.cli validate --full --backend cuda --solver wcsph \
+    --case hydrostatic-2d dam-break-2d dam-break-wall-pressure-2d --report "$OUT/c/validate_full" \
+    > "$OUT/c/validate_full.txt" 2>&1; tail -15 "$OUT/c/validate_full.txt"
+  (cd "$OUT" && tar czf c.tgz c && rm -rf c)
+fi
 echo "elapsed $(( $(date +%s) - T0 )) s"
