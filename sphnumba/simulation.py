@@ -12,6 +12,7 @@ import numpy as np
 from .backends import get_backend
 from .neighbours.grid import Grid
 from .neighbours.search import NeighbourSearch, static_cell_ranges, validate_strategy
+from .periodic import domain_check_bounds, periodic_wrap
 from .physics import params as P
 from .physics.eos import tait_stiffness
 from .physics.kernels import kernel_shape, lattice_moments
@@ -62,6 +63,8 @@ class Simulation:
     initial particle lattice (removes a resolution-independent ~1 % pressure bias).
     A scene's emitters (``Scene.add_emitter``) add particles after steps
     (``sphnumba.emission``); ``n_fluid`` is the current count.
+    Periodic scene axes (``Scene.set_periodic``) wrap positions after each step
+    (``sphnumba.periodic``).
     """
 
     #: optional ``mark(phase)`` callable; the benchmark uses it to time phases
@@ -112,7 +115,8 @@ class Simulation:
         self.c0 = built.c0
         self.n_wall = built.n_wall
         self.lo, self.hi = built.lo, built.hi
-        self.grid = Grid(self.dim, tuple(self.lo), tuple(self.hi), scene.support + skin)
+        self.grid = Grid(self.dim, tuple(self.lo), tuple(self.hi), scene.support + skin,
+                         periodic=scene.periodic_axes)
         self._solver_cls = cls
         if getattr(scene, "emitters", None):
             from .emission import EmitterSet
@@ -124,6 +128,7 @@ class Simulation:
         self.neigh = NeighbourSearch(self.be, self.grid, neighbours, self.fluid, self.dtype,
                                      skin, rebuild_every, reorder_every)
         self._setup_walls(built)
+        self._wrap = periodic_wrap(self)
         self.solver = cls(self, **(solver_options or {}))
         self.t = 0.0
         self.step_count = 0
@@ -197,8 +202,9 @@ class Simulation:
             prm[P.VORTEX_INV_R2] = 1.0 / v.radius**2
         self.prm_host = prm
         self.prm = be.asarray(prm.astype(dt))
-        self.lo_dev = be.asarray(self.lo.astype(dt))
-        self.hi_dev = be.asarray(self.hi.astype(dt))
+        lo, hi = self._check_bounds = domain_check_bounds(self.lo, self.hi, sc.periodic_axes)
+        self.lo_dev = be.asarray(lo.astype(dt))
+        self.hi_dev = be.asarray(hi.astype(dt))
         self.stats = be.asarray(np.zeros(3, dtype=dt))
 
     def _setup_walls(self, built) -> None:
@@ -291,6 +297,8 @@ class Simulation:
         if bad > 0 or not (math.isfinite(vmax2) and math.isfinite(amax2)):
             self._fail(int(bad))
         vmax, amax = math.sqrt(vmax2), math.sqrt(amax2)
+        if self._wrap is not None:
+            self._wrap(f.n, f["pos"], self.neigh.gf)
         self.neigh.moved(vmax * dt)
         self.t += dt
         self.step_count += 1
@@ -308,7 +316,7 @@ class Simulation:
         pos = self.fluid.host("pos")
         vel = self.fluid.host("vel")
         ids = self.fluid.host("id")
-        lo, hi = self.lo[:, None], self.hi[:, None]
+        lo, hi = self._check_bounds[0][:, None], self._check_bounds[1][:, None]
         wrong = ~np.all((pos >= lo) & (pos < hi), axis=0) | ~np.all(np.isfinite(vel), axis=0)
         k = np.flatnonzero(wrong)[:5]
 

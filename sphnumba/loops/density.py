@@ -21,7 +21,7 @@ from .traversal import make_traversal
 @cache
 def make_density_body(
     dim: int, dtype: type, kernel: str, traversal: str, has_boundary: bool,
-    normalise: bool, clamp_negative: bool, eos: bool = True,
+    normalise: bool, clamp_negative: bool, eos: bool = True, periodic: tuple = (),
 ):
     """Density of fluid particle i, then (if ``eos``) its Tait pressure into ``p``.
 
@@ -29,12 +29,14 @@ def make_density_body(
     normalise=True:  rho_i = (sum_j m_j W_ij + sum_b psi_b W_ib)
                              / (sum_j m_j/rho_j W_ij + sum_b psi_b/rho0 W_ib),
     with rho_j = ``rho_in`` from a summation pass (Shepard filter, thesis eq. 2.19).
+    ``periodic``: the axes that wrap around (``sphnumba.loops.traversal``).
     """
     f = kernel_shape(kernel, dim, dtype).f
-    t = make_traversal(traversal, dim, dtype)
-    tb = make_traversal("ranges", dim, dtype)
+    t = make_traversal(traversal, dim, dtype, periodic)
+    tb = make_traversal("ranges", dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    delta = t.delta
     tait = make_tait(dtype, clamp_negative)
     (zero,) = typed(dtype, 0)
 
@@ -51,9 +53,7 @@ def make_density_body(
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx = xi - xj
-                dy = yi - yj
-                dz = zi - zj
+                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     w = m[j] * f(math.sqrt(r2) * inv_h)
@@ -67,9 +67,7 @@ def make_density_body(
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
                     xj, yj, zj = load(bpos, j)
-                    dx = xi - xj
-                    dy = yi - yj
-                    dz = zi - zj
+                    dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         w = bpsi[j] * f(math.sqrt(r2) * inv_h)
@@ -88,12 +86,14 @@ def make_density_body(
 
 
 @cache
-def make_boundary_volume_body(dim: int, dtype: type, kernel: str):
+def make_boundary_volume_body(dim: int, dtype: type, kernel: str, periodic: tuple = ()):
     """psi_b = rho0 / sum_k W_bk over boundary neighbours k, self included
-    (Akinci et al. 2012, eq. 4-5). Signature ``(i, prm, bpos, bpsi, gf, gi, rank, bca, bcb)``."""
+    (Akinci et al. 2012, eq. 4-5). Signature ``(i, prm, bpos, bpsi, gf, gi, rank, bca, bcb)``;
+    ``periodic``: the axes that wrap around."""
     f = kernel_shape(kernel, dim, dtype).f
-    tb = make_traversal("ranges", dim, dtype)
+    tb = make_traversal("ranges", dim, dtype, periodic)
     load, cell_of, b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()
+    delta = tb.delta
     (zero,) = typed(dtype, 0)
 
     @physics
@@ -108,9 +108,7 @@ def make_boundary_volume_body(dim: int, dtype: type, kernel: str):
             j, stop = b_span(bca, bcb, r)
             while b_more(j, stop):
                 xj, yj, zj = load(bpos, j)
-                dx = xi - xj
-                dy = yi - yj
-                dz = zi - zj
+                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     acc += f(math.sqrt(r2) * inv_h)
@@ -122,7 +120,8 @@ def make_boundary_volume_body(dim: int, dtype: type, kernel: str):
 
 @cache
 def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
-                            clamp_negative: bool, update_mass: bool = True):
+                            clamp_negative: bool, update_mass: bool = True,
+                            periodic: tuple = ()):
     """Wall pressure extrapolated from the fluid (Adami, Hu & Adams 2012, eq. 27), for a
     static wall (a_w = 0):
 
@@ -134,11 +133,12 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
     a wall sees the density the wall stands for. Signature
     ``(i, prm, bpos, bvol, bmass, bp, bpr2, pos, rho, p, gf, gi, rank, ca, cb)``; ``bp`` gets p_w.
     ``update_mass=False`` leaves ``bmass`` alone (the wall pressure as a reading only, for
-    solvers whose boundary masses stay rho0 V_w).
+    solvers whose boundary masses stay rho0 V_w). ``periodic``: the axes that wrap around.
     """
     f = kernel_shape(kernel, dim, dtype).f
-    t = make_traversal(traversal, dim, dtype)
+    t = make_traversal(traversal, dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
+    delta = t.delta
     zero, one, inv_gamma = typed(dtype, 0, 1, 1.0 / 7.0)
 
     @physics
@@ -158,9 +158,7 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx = xi - xj
-                dy = yi - yj
-                dz = zi - zj
+                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     w = f(math.sqrt(r2) * inv_h)

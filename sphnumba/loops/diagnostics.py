@@ -13,12 +13,14 @@ from .traversal import make_traversal
 
 
 @cache
-def make_neighbour_stats_body(dim: int, dtype: type, traversal: str):
+def make_neighbour_stats_body(dim: int, dtype: type, traversal: str, periodic: tuple = ()):
     """count[i] = #{j : |x_i - x_j| < support}, s1[i] = sum (id_j + 1), s2[i] = sum (id_j + 1)^2
     (int64 sums: two different sets of equal size differ in s1 or s2 except by accident).
-    Signature ``(i, support2, pos, ids, count, s1, s2, gf, gi, rank, ca, cb)``."""
-    t = make_traversal(traversal, dim, dtype)
+    Signature ``(i, support2, pos, ids, count, s1, s2, gf, gi, rank, ca, cb)``; ``periodic``:
+    the axes that wrap around (distances by minimum image)."""
+    t = make_traversal(traversal, dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
+    delta = t.delta
 
     @physics
     def neighbour_stats(i, support2, pos, ids, count, s1, s2, gf, gi, rank, ca, cb):
@@ -32,9 +34,7 @@ def make_neighbour_stats_body(dim: int, dtype: type, traversal: str):
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx = xi - xj
-                dy = yi - yj
-                dz = zi - zj
+                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
                 if dx * dx + dy * dy + dz * dz < support2:
                     v = ids[j] + 1
                     c += 1

@@ -34,14 +34,16 @@ from .traversal import make_traversal
 def make_forces_body(
     dim: int, dtype: type, kernel: str, traversal: str, has_boundary: bool,
     pressure: bool, artificial: bool, laminar: bool, wall_viscosity: bool,
-    walls: str = "adami", gravity: bool = True, vortex: bool = False,
+    walls: str = "adami", gravity: bool = True, vortex: bool = False, periodic: tuple = (),
 ):
-    """Build the acceleration body for one feature set (see module docstring)."""
+    """Build the acceleration body for one feature set (see module docstring);
+    ``periodic``: the axes that wrap around (``sphnumba.loops.traversal``)."""
     g = kernel_shape(kernel, dim, dtype).g
-    t = make_traversal(traversal, dim, dtype)
-    tb = make_traversal("ranges", dim, dtype)
+    t = make_traversal(traversal, dim, dtype, periodic)
+    tb = make_traversal("ranges", dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    delta = t.delta
     terms = make_terms(dtype)
     pressure_pair = terms["pressure_pair"]
     av_pair = terms["artificial_viscosity_pair"]
@@ -89,9 +91,7 @@ def make_forces_body(
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx = xi - xj
-                dy = yi - yj
-                dz = zi - zj
+                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2 and j != i:
                     gw = gnorm * g(math.sqrt(r2) * inv_h)
@@ -123,9 +123,7 @@ def make_forces_body(
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
                     xj, yj, zj = load(bpos, j)
-                    dx = xi - xj
-                    dy = yi - yj
-                    dz = zi - zj
+                    dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         gw = gnorm * g(math.sqrt(r2) * inv_h)

@@ -40,15 +40,16 @@ from .traversal import make_traversal
 
 @cache
 def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
-                            has_boundary: bool):
+                            has_boundary: bool, periodic: tuple = ()):
     """Advected density rho_adv [kg/m^d] and the diagonal a_ii [kg/m^d per Pa] of A
     from the non-pressure accelerations in ``acc``; scales the warm-start pressure
     ``p`` by ``warm`` (Ihmsen et al. 2014 use 0.5)."""
     g = kernel_shape(kernel, dim, dtype).g
-    t = make_traversal(traversal, dim, dtype)
-    tb = make_traversal("ranges", dim, dtype)
+    t = make_traversal(traversal, dim, dtype, periodic)
+    tb = make_traversal("ranges", dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    delta = t.delta
     zero, one, two = typed(dtype, 0, 1, 2)
 
     @physics
@@ -74,9 +75,7 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx = xi - xj
-                dy = yi - yj
-                dz = zi - zj
+                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2 and j != i:
                     gw = m[j] * gnorm * g(math.sqrt(r2) * inv_h)
@@ -98,9 +97,7 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
                     xj, yj, zj = load(bpos, j)
-                    dx = xi - xj
-                    dy = yi - yj
-                    dz = zi - zj
+                    dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         gw = bpsi[j] * gnorm * g(math.sqrt(r2) * inv_h)
@@ -122,16 +119,17 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
 
 @cache
 def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
-                          has_boundary: bool):
+                          has_boundary: bool, periodic: tuple = ()):
     """One relaxed Jacobi sweep: (A p)_i from the pressure accelerations ``acc_p`` of
     the current pressures ``p``; writes the updated pressure to ``p_new`` [Pa] and the
     compression error of the current pressures, max(0, rho_adv + (A p) - rho0)/rho0,
     to ``err`` [-] (only compression counts, so signed errors cannot cancel)."""
     g = kernel_shape(kernel, dim, dtype).g
-    t = make_traversal(traversal, dim, dtype)
-    tb = make_traversal("ranges", dim, dtype)
+    t = make_traversal(traversal, dim, dtype, periodic)
+    tb = make_traversal("ranges", dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    delta = t.delta
     (zero,) = typed(dtype, 0)
 
     @physics
@@ -149,9 +147,7 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx = xi - xj
-                dy = yi - yj
-                dz = zi - zj
+                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2 and j != i:
                     gw = m[j] * gnorm * g(math.sqrt(r2) * inv_h)
@@ -164,9 +160,7 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
                     xj, yj, zj = load(bpos, j)
-                    dx = xi - xj
-                    dy = yi - yj
-                    dz = zi - zj
+                    dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         gw = bpsi[j] * gnorm * g(math.sqrt(r2) * inv_h)

@@ -40,15 +40,16 @@ def make_predict_positions_body(dim: int, dtype: type):
 
 @cache
 def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
-                             has_boundary: bool):
+                             has_boundary: bool, periodic: tuple = ()):
     """Predicted density at ``pos_pred`` and the pressure correction: writes
     p_new = max(0, p + delta (rho* - rho0)) [Pa] and the compression error
     max(0, rho* - rho0)/rho0 [-] to ``err``."""
     f = kernel_shape(kernel, dim, dtype).f
-    t = make_traversal(traversal, dim, dtype)
-    tb = make_traversal("ranges", dim, dtype)
+    t = make_traversal(traversal, dim, dtype, periodic)
+    tb = make_traversal("ranges", dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    separation = t.delta  # (the argument delta is PCISPH's stiffness)
     (zero,) = typed(dtype, 0)
 
     @physics
@@ -64,9 +65,7 @@ def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos_pred, j)
-                dx = xi - xj
-                dy = yi - yj
-                dz = zi - zj
+                dx, dy, dz = separation(xi - xj, yi - yj, zi - zj, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     num += m[j] * f(math.sqrt(r2) * inv_h)
@@ -77,9 +76,7 @@ def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
                     xj, yj, zj = load(bpos, j)
-                    dx = xi - xj
-                    dy = yi - yj
-                    dz = zi - zj
+                    dx, dy, dz = separation(xi - xj, yi - yj, zi - zj, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         num += bpsi[j] * f(math.sqrt(r2) * inv_h)

@@ -14,8 +14,18 @@ The loop in a body reads::
         r = cell_rank_at(k, cx, cy, cz, gi, rank)
         j, stop = span(ca, cb, r)
         while more(j, stop):
+            xj, yj, zj = load(pos, j)
+            dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
             ...
             j = advance(cb, j)
+
+Periodic axes (``periodic``, a sorted tuple of axis numbers, 0 = x) are compiled in:
+``cell_of`` and ``cell_rank_at`` wrap cell coordinates around those axes instead of
+clamping them or leaving the grid, and ``delta`` takes the minimum image of a pair's
+separation, with the grid parameters ``gf`` extended by the periods (see
+``sphnumba.neighbours.grid.Grid.float_params``). Without periodic axes ``delta`` is the
+identity and the other helpers are those of a bounded grid, so such scenes compile the
+same code as before periodicity existed.
 """
 
 from __future__ import annotations
@@ -53,6 +63,8 @@ class Traversal:
     span: object
     more: object
     advance: object
+    delta: object = None
+    periodic: tuple[int, ...] = ()
 
     def unpack(self) -> tuple:
         """(load, cell_of, ncells, cell_rank_at, span, more, advance): numba closures can
@@ -61,13 +73,34 @@ class Traversal:
                 self.advance)
 
 
+#: gf slots of a periodic grid: the period along x, y, z [m] and half of it [m]
+GF_PERIOD = 4
+GF_HALF_PERIOD = 7
+
+
+def check_periodic(periodic, dim: int) -> tuple[int, ...]:
+    """``periodic`` as the sorted tuple of distinct axis numbers below ``dim``, or a
+    ValueError saying what is wrong."""
+    axes = tuple(periodic)
+    if any(not isinstance(a, int) or isinstance(a, bool) or not 0 <= a < dim for a in axes) \
+            or len(set(axes)) != len(axes):
+        raise ValueError(f"periodic must hold distinct axis numbers 0 .. {dim - 1} "
+                         f"(0 = x), got {periodic!r}")
+    return tuple(sorted(axes))
+
+
 @cache
-def make_traversal(kind: str, dim: int, dtype: type) -> Traversal:
-    """Build the traversal helpers (``kind`` in ranges | linked | brute, ``dim`` 2 | 3)."""
+def make_traversal(kind: str, dim: int, dtype: type, periodic: tuple[int, ...] = ()
+                   ) -> Traversal:
+    """Build the traversal helpers (``kind`` in ranges | linked | brute, ``dim`` 2 | 3,
+    ``periodic``: the axes that wrap around, a sorted tuple such as (0, 1))."""
     if kind not in KINDS:
         raise ValueError(f"unknown traversal {kind!r}; choose one of {KINDS}")
+    if check_periodic(periodic, dim) != tuple(periodic):
+        raise ValueError(f"periodic must be a sorted tuple of axis numbers, got {periodic!r}")
     (zero,) = typed(dtype, 0)
     three_d = dim == 3
+    px, py, pz = (a in periodic for a in range(3))
 
     @physics
     def load(pos, i):
@@ -76,15 +109,59 @@ def make_traversal(kind: str, dim: int, dtype: type) -> Traversal:
             return pos[0, i], pos[1, i], pos[2, i]
         return pos[0, i], pos[1, i], zero
 
-    @physics
-    def cell_of(x, y, z, gf, gi):
-        """Integer cell coordinates of a point, clamped to the grid."""
-        cx = min(max(int(math.floor((x - gf[0]) * gf[3])), 0), gi[0] - 1)
-        cy = min(max(int(math.floor((y - gf[1]) * gf[3])), 0), gi[1] - 1)
-        cz = 0
-        if three_d:
-            cz = min(max(int(math.floor((z - gf[2]) * gf[3])), 0), gi[2] - 1)
-        return cx, cy, cz
+    if not periodic:
+
+        @physics
+        def cell_of(x, y, z, gf, gi):
+            """Integer cell coordinates of a point, clamped to the grid."""
+            cx = min(max(int(math.floor((x - gf[0]) * gf[3])), 0), gi[0] - 1)
+            cy = min(max(int(math.floor((y - gf[1]) * gf[3])), 0), gi[1] - 1)
+            cz = 0
+            if three_d:
+                cz = min(max(int(math.floor((z - gf[2]) * gf[3])), 0), gi[2] - 1)
+            return cx, cy, cz
+
+        @physics
+        def delta(dx, dy, dz, gf):
+            """Separation of a pair as it is (no periodic axis)."""
+            return dx, dy, dz
+
+    else:
+
+        @physics
+        def wrap_or_clamp(c, n, wraps):
+            if wraps:
+                return c % n  # Python semantics: in 0 .. n-1 for any c
+            return min(max(c, 0), n - 1)
+
+        @physics
+        def cell_of(x, y, z, gf, gi):
+            """Integer cell coordinates of a point: wrapped along periodic axes (a point
+            moved just past the period, as PCISPH's predicted positions can be, lands in
+            the cell its image occupies), clamped along the others."""
+            cx = wrap_or_clamp(int(math.floor((x - gf[0]) * gf[3])), gi[0], px)
+            cy = wrap_or_clamp(int(math.floor((y - gf[1]) * gf[3])), gi[1], py)
+            cz = 0
+            if three_d:
+                cz = wrap_or_clamp(int(math.floor((z - gf[2]) * gf[3])), gi[2], pz)
+            return cx, cy, cz
+
+        @physics
+        def image(d, period, half, wraps):
+            if wraps:
+                if d > half:
+                    return d - period
+                if d < -half:
+                    return d + period
+            return d
+
+        @physics
+        def delta(dx, dy, dz, gf):
+            """Minimum image of a pair's separation along the periodic axes (positions
+            within half a period of the box, so one shift suffices)."""
+            return (image(dx, gf[GF_PERIOD], gf[GF_HALF_PERIOD], px),
+                    image(dy, gf[GF_PERIOD + 1], gf[GF_HALF_PERIOD + 1], py),
+                    image(dz, gf[GF_PERIOD + 2], gf[GF_HALF_PERIOD + 2], pz))
 
     if kind == "brute":
         ncells = 1
@@ -93,7 +170,7 @@ def make_traversal(kind: str, dim: int, dtype: type) -> Traversal:
         def cell_rank_at(k, cx, cy, cz, gi, rank):
             return 0
 
-    else:
+    elif not periodic:
         ncells = 27 if three_d else 9
 
         @physics
@@ -105,6 +182,37 @@ def make_traversal(kind: str, dim: int, dtype: type) -> Traversal:
             if three_d:
                 z = cz + k // 9 - 1
             if x < 0 or y < 0 or z < 0 or x >= gi[0] or y >= gi[1] or z >= gi[2]:
+                return -1
+            return rank[x + gi[0] * (y + gi[1] * z)]
+
+    else:
+        ncells = 27 if three_d else 9
+
+        @physics
+        def neighbour_cell(c, n, wraps):
+            """c (one step off the grid at most) wrapped around a periodic axis; -1 off a
+            bounded one."""
+            if wraps:
+                if c < 0:
+                    return c + n
+                if c >= n:
+                    return c - n
+                return c
+            if c < 0 or c >= n:
+                return -1
+            return c
+
+        @physics
+        def cell_rank_at(k, cx, cy, cz, gi, rank):
+            """Rank of the k-th cell of the 3^d block around (cx, cy, cz), wrapped along
+            periodic axes (at least 3 cells each, so the block has no cell twice); -1 off
+            the grid along a bounded axis."""
+            x = neighbour_cell(cx + k % 3 - 1, gi[0], px)
+            y = neighbour_cell(cy + (k // 3) % 3 - 1, gi[1], py)
+            z = cz
+            if three_d:
+                z = neighbour_cell(cz + k // 9 - 1, gi[2], pz)
+            if x < 0 or y < 0 or z < 0:
                 return -1
             return rank[x + gi[0] * (y + gi[1] * z)]
 
@@ -141,4 +249,5 @@ def make_traversal(kind: str, dim: int, dtype: type) -> Traversal:
         def advance(cb, j):
             return j + 1
 
-    return Traversal(kind, dim, ncells, load, cell_of, cell_rank_at, span, more, advance)
+    return Traversal(kind, dim, ncells, load, cell_of, cell_rank_at, span, more, advance,
+                     delta, tuple(periodic))

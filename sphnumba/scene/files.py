@@ -13,6 +13,7 @@ last axis up)::
     c0 = 40.0                          # optional speed of sound [m/s]
     max_speed = 4.0                    # optional expected top speed [m/s]
     domain = { lo = [..], hi = [..] }  # optional box particles stay in [m]
+    periodic = ["x"]                   # optional axes along which the domain is a period
     [fluid]      rho0 [kg/m^3], nu [m^2/s], alpha, wall_alpha (optional)
     [[blocks]]   lo, hi [m], hydrostatic (bool)            fluid boxes
     [[tanks]]    lo, hi [m], open (sides), layers (1..10)  box tanks of wall particles
@@ -57,7 +58,7 @@ from typing import Any
 import numpy as np
 
 from ..backends import BACKENDS
-from ..neighbours.grid import STRATEGIES
+from ..neighbours.grid import STRATEGIES, periodic_cell
 from ..physics.kernels import KERNELS
 from ..simulation import DENSITY
 from ..solvers import SOLVERS
@@ -75,6 +76,7 @@ from .file_checks import (
     string,
     vector,
 )
+from .periodic import check_periodic_scene
 from .run_settings import RunSettings
 from .scene import SIDE_ALIASES, SIDES, Scene, SceneError, _check_overlap
 from .toml_write import dumps_toml
@@ -118,8 +120,8 @@ def _run_settings(t: Table) -> RunSettings:
 
 # -- the scene ------------------------------------------------------------------------
 _TOP_KEYS = ("format", "name", "dim", "dx", "h_factor", "kernel", "gravity", "c0",
-             "max_speed", "domain", "fluid", "blocks", "tanks", "solids", "vortex", "emitters",
-             "run")
+             "max_speed", "domain", "periodic", "fluid", "blocks", "tanks", "solids", "vortex",
+             "emitters", "run")
 _SCENE_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
 _FLUID_KEYS = ("rho0", "nu", "alpha", "wall_alpha")
 _BLOCK_KEYS = ("lo", "hi", "hydrostatic")
@@ -154,6 +156,21 @@ def _sides(t: Table, dim: int) -> tuple[str, ...]:
         raise SceneFileError(t.at("open"), v, f"must be a list of sides from {', '.join(allowed)}"
                                               " (an empty list closes every side)")
     return tuple(choice(f"{t.at('open')}[{i}]", s, allowed) for i, s in enumerate(v))
+
+
+def _periodic(t: Table, dim: int, has_domain: bool) -> tuple[str, ...]:
+    v = t.get("periodic")
+    axes = "xyz"[:dim]
+    if not isinstance(v, list):
+        raise SceneFileError("periodic", v, f"must be a list of axis names from "
+                             f"{', '.join(axes)} (e.g. [\"x\"])")
+    names = tuple(choice(f"periodic[{i}]", a, axes) for i, a in enumerate(v))
+    if len(set(names)) != len(names):
+        raise SceneFileError("periodic", v, "names an axis twice")
+    if names and not has_domain:
+        raise SceneFileError("periodic", v, "needs a domain = { lo = [...], hi = [...] }: its "
+                             "lo and hi along each periodic axis are the period [m]")
+    return names
 
 
 def _fluid(t: Table) -> dict:
@@ -309,6 +326,8 @@ def _scene_from_data(data, base: Path, limits: Limits) -> SceneFile:
     dom = t.table("domain", ("lo", "hi"))
     if dom is not None:
         d["domain"] = _box(dom, dim)
+    if t.get("periodic") is not None:
+        d["periodic"] = _periodic(t, dim, dom is not None)
     d["fluid"] = _fluid(t)
     d["blocks"] = [dict(zip(("lo", "hi"), _box(b, dim, dx), strict=True),
                         hydrostatic=boolean(b.at("hydrostatic"), b.get("hydrostatic", True)))
@@ -442,6 +461,12 @@ def check_scene_size(scene: Scene, run: RunSettings, limits: Limits = DEFAULT_LI
                              "range; set c0 or max_speed [m/s]")
     lo, hi = scene.domain_box()
     cell = scene.support + run.skin
+    if scene.periodic:
+        check_periodic_scene(scene)
+        try:
+            periodic_cell({a: float(hi[a] - lo[a]) for a in scene.periodic_axes}, cell)
+        except ValueError as e:
+            raise SceneFileError("periodic", list(scene.periodic), str(e)) from None
     ncell = math.prod(max(1.0, float(h - l) / cell) for l, h in zip(lo, hi, strict=True))
     if not math.isfinite(ncell) or ncell > limits.max_cells:
         field_ = "domain" if scene.domain is not None else "dx"
@@ -571,6 +596,7 @@ COMMENTS = {
     "c0": "speed of sound [m/s]",
     "max_speed": "expected largest flow speed [m/s]",
     "domain.lo": "box particles must stay in [m]",
+    "periodic": "axes along which the domain is a period",
     "fluid.rho0": "rest density [kg/m^3]",
     "fluid.nu": "kinematic viscosity [m^2/s], 0 = off",
     "fluid.alpha": "artificial viscosity, 0 .. 1",
@@ -602,7 +628,7 @@ COMMENTS = {
 
 HEADER = f"""sphnumba scene file (format {FORMAT}); SI units, the last axis points up.
 Run it with: sphnumba run THIS_FILE.toml   (options given there override [run])
-Optional keys not shown: c0, max_speed, domain = {{ lo = [...], hi = [...] }},
+Optional keys not shown: c0, max_speed, domain = {{ lo = [...], hi = [...] }}, periodic,
 fluid.wall_alpha, tanks.layers, run.dt, run.dtype, [run.solver_options],
 [[solids]], [vortex], [[emitters]] (see sphnumba/scene/files.py)."""
 
@@ -666,6 +692,8 @@ def scene_file_data(scene: Scene, run: RunSettings, base_dir: str | os.PathLike 
             out[k] = d[k]
     if d["domain"] is not None:
         out["domain"] = {"lo": list(d["domain"][0]), "hi": list(d["domain"][1])}
+    if d.get("periodic"):
+        out["periodic"] = list(d["periodic"])
     out["fluid"] = {k: v for k, v in d["fluid"].items() if v is not None}
     out["blocks"] = [{"lo": list(b["lo"]), "hi": list(b["hi"]), "hydrostatic": b["hydrostatic"]}
                      for b in d["blocks"]]

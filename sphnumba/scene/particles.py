@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .periodic import check_periodic_scene
 from .scene import BuiltScene, Scene, SceneError
 
 
@@ -124,6 +125,7 @@ class ParticleScene(Scene):
 
     def build(self, compressible: bool = True) -> BuiltScene:
         """The held particles (host float64) and derived constants, checked to be runnable."""
+        check_periodic_scene(self)
         c0 = self.speed_of_sound()
         lo, hi = self.domain_box()
         for what, p in (("fluid", self.fluid_pos), ("wall", self.wall_pos)):

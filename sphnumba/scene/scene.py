@@ -20,6 +20,7 @@ import numpy as np
 from ..physics.eos import hydrostatic_density
 from ..physics.kernels import KERNELS
 from .lattice import lattice_points, shell_points
+from .periodic import axis_numbers, check_periodic_scene, periodic_names
 from .solids import (
     Solid,
     akinci_volumes,
@@ -142,7 +143,8 @@ class Scene:
     10 x max_speed, so that density varies by about 1 %); max_speed: expected largest
     flow speed [m/s] (default sqrt(2 g H_fall), or an emitter's jet speed plus its fall
     if larger); gravity [m/s^2]; emitters: nozzles adding fluid during the run
-    (``add_emitter``, ``sphnumba.scene.emitters``).
+    (``add_emitter``, ``sphnumba.scene.emitters``); periodic: axes ("x", "y", "z") along
+    which the domain is a period (``set_periodic``, ``sphnumba.scene.periodic``).
     """
 
     dim: int
@@ -160,6 +162,7 @@ class Scene:
     solids: list[Solid] = field(default_factory=list)
     vortex: object | None = None
     emitters: list = field(default_factory=list)
+    periodic: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.dim, numbers.Integral) or isinstance(self.dim, bool) \
@@ -200,6 +203,7 @@ class Scene:
         emitters, self.emitters = list(self.emitters), []
         for e in emitters:
             self.add_emitter(e)
+        self.periodic = periodic_names(self.periodic, self.dim)
 
     # -- building ---------------------------------------------------------------
     def _box(self, name: str, lo, hi) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -447,6 +451,19 @@ class Scene:
         self.vortex = Vortex(centre, strength, radius, axis, enabled).checked(self.dim)
         return self
 
+    def set_periodic(self, *axes: str) -> Scene:
+        """Make the domain periodic along ``axes`` ("x", "y", "z"; none: bounded again):
+        there Scene.domain's lo..hi is the period [m], particles leaving through one face
+        re-enter through the other and interact across it. Tanks must be open on both
+        sides of a periodic axis. Returns self."""
+        self.periodic = periodic_names(axes, self.dim)
+        return self
+
+    @property
+    def periodic_axes(self) -> tuple[int, ...]:
+        """The periodic axes as numbers (0 = x), sorted."""
+        return axis_numbers(self.periodic)
+
     # -- particles -------------------------------------------------------------------
     def build(self, compressible: bool = True) -> BuiltScene:
         """Sample the scene into particles (host numpy, float64) and check it is runnable.
@@ -458,6 +475,7 @@ class Scene:
         if not self.blocks and not self.emitters:
             raise SceneError("the scene has no fluid: add a fluid block (Scene.add_block) "
                              "or an emitter (Scene.add_emitter)")
+        check_periodic_scene(self)
         dx, dim = self.dx, self.dim
         c0 = self.speed_of_sound()
         rho0 = self.fluid.rho0

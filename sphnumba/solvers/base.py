@@ -90,13 +90,21 @@ class Solver:
         return dict(dim=s.dim, dtype=s.dtype, kernel=s.scene.kernel, traversal=s.neigh.kind,
                     has_boundary=s.n_wall > 0)
 
+    @property
+    def periodic_kw(self) -> dict:
+        """``periodic=`` for the body factories when the grid has periodic axes, else
+        nothing: a bounded scene asks the factories' caches exactly what it asked before
+        periodicity existed (same keys, same compiled bodies)."""
+        axes = self.sim.grid.periodic
+        return {"periodic": axes} if axes else {}
+
     def compile_density(self, normalise: bool, eos: bool = True):
         """Density (summation or its Shepard normalisation), then (``eos``) the Tait
         pressure."""
         f = self._features()
         body = make_density_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
                                  f["has_boundary"], normalise, self.sim.clamp_negative_pressure,
-                                 eos)
+                                 eos, **self.periodic_kw)
         return self.sim.be.compile_body(body)
 
     def compile_forces(self, pressure: bool, walls: str = "adami"):
@@ -106,7 +114,7 @@ class Solver:
         body = make_forces_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
                                 f["has_boundary"], pressure, fl.alpha > 0, fl.nu > 0,
                                 f["has_boundary"] and fl.wall_alpha_value > 0, walls,
-                                vortex=s.scene.vortex is not None)
+                                vortex=s.scene.vortex is not None, **self.periodic_kw)
         return s.be.compile_body(body)
 
     def compile_pressure_acceleration(self):
@@ -117,7 +125,7 @@ class Solver:
         f = self._features()
         body = make_forces_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
                                 f["has_boundary"], True, False, False, False,
-                                self.wall_model, gravity=False)
+                                self.wall_model, gravity=False, **self.periodic_kw)
         return self.sim.be.compile_body(body)
 
     def density_pass(self, eos: bool = True) -> None:
@@ -140,7 +148,8 @@ class Solver:
         if not f["has_boundary"]:
             return None
         body = make_wall_pressure_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
-                                       self.sim.clamp_negative_pressure, update_mass)
+                                       self.sim.clamp_negative_pressure, update_mass,
+                                       **self.periodic_kw)
         return self.sim.be.compile_body(body)
 
     def refresh_wall_pressure(self) -> None:

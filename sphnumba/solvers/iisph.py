@@ -51,8 +51,8 @@ class IISPH(IncompressibleSolver):
         feat = self._features()
         key = (feat["dim"], feat["dtype"], feat["kernel"], feat["traversal"],
                feat["has_boundary"])
-        self.predict = sim.be.compile_body(make_iisph_predict_body(*key))
-        self.solve = sim.be.compile_body(make_iisph_solve_body(*key))
+        self.predict = sim.be.compile_body(make_iisph_predict_body(*key, **self.periodic_kw))
+        self.solve = sim.be.compile_body(make_iisph_solve_body(*key, **self.periodic_kw))
         self.add_scratch("rho_adv")
         self.add_scratch("aii")
 
