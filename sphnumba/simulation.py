@@ -17,6 +17,7 @@ from .physics import params as P
 from .physics.eos import tait_stiffness
 from .physics.kernels import kernel_shape, lattice_moments
 from .scene.scene import Scene
+from .shifting import check_shifting, particle_shifting
 from .solvers import solver_class
 from .state import ParticleSet
 from .steplog import StepLog
@@ -60,9 +61,13 @@ class Simulation:
     limit 0.125 h^2/nu, at most ``max_dt``); density: "summation" | "shepard";
     skin [m] / rebuild_every / reorder_every: see ``sphnumba.neighbours.search``;
     lattice_normalise: scale W and grad W so that their discrete moments are exact on the
-    initial particle lattice (removes a resolution-independent ~1 % pressure bias).
+    initial particle lattice (removes a resolution-independent ~1 % pressure bias);
+    clamp_negative_pressure: pressures below zero are set to zero (free surfaces); False
+    for a fluid filling a closed or periodic domain, where PCISPH and IISPH then also
+    count expansion as density error and IISPH keeps its density source mean-free.
     A scene's emitters (``Scene.add_emitter``) add particles after steps
-    (``sphnumba.emission``); ``n_fluid`` is the current count.
+    (``sphnumba.emission``); ``n_fluid`` is the current count. shifting: particle-shifting
+    coefficient A (0: off; for flows without a free surface, see ``sphnumba.shifting``).
     Periodic scene axes (``Scene.set_periodic``) wrap positions after each step
     (``sphnumba.periodic``).
     """
@@ -79,7 +84,8 @@ class Simulation:
                  cfl: float = 0.25, force_cfl: float = 0.25, max_dt: float = 1e-2,
                  density: str = "summation", skin: float = 0.0, rebuild_every: int = 1,
                  reorder_every: int = 10, clamp_negative_pressure: bool = True,
-                 lattice_normalise: bool = True, solver_options: dict | None = None):
+                 lattice_normalise: bool = True, solver_options: dict | None = None,
+                 shifting: float = 0.0):
         # every constructor argument but the scene, so that a checkpoint can rebuild the run
         self.init_args = {k: v for k, v in locals().items() if k not in ("self", "scene")}
         if not isinstance(scene, Scene):
@@ -107,6 +113,7 @@ class Simulation:
         self.density_method = density
         self.clamp_negative_pressure = clamp_negative_pressure
         self.lattice_normalise = lattice_normalise
+        self.shifting = check_shifting(shifting)
         self.options = dict(skin=skin, rebuild_every=rebuild_every, reorder_every=reorder_every)
 
         built = scene.build(compressible=cls.acoustic_cfl)
@@ -130,6 +137,7 @@ class Simulation:
         self._setup_walls(built)
         self._wrap = periodic_wrap(self)
         self.solver = cls(self, **(solver_options or {}))
+        self._shift = particle_shifting(self, self.shifting)
         self.t = 0.0
         self.step_count = 0
         self.diagnostics: dict = {}
@@ -297,9 +305,13 @@ class Simulation:
         if bad > 0 or not (math.isfinite(vmax2) and math.isfinite(amax2)):
             self._fail(int(bad))
         vmax, amax = math.sqrt(vmax2), math.sqrt(amax2)
+        moved = vmax * dt
+        if self._shift is not None:
+            moved += self._shift.apply(dt, vmax)
+            self._mark("shift")
         if self._wrap is not None:
             self._wrap(f.n, f["pos"], self.neigh.gf)
-        self.neigh.moved(vmax * dt)
+        self.neigh.moved(moved)
         self.t += dt
         self.step_count += 1
         if self.emitters is not None:  # new particles enter between steps
@@ -419,6 +431,7 @@ class Simulation:
             "dtype": np.dtype(self.dtype).name,
             "density": self.density_method,
             "lattice_normalise": self.lattice_normalise,
+            "shifting": self.shifting,
             "solver_options": dict(getattr(self.solver, "options", {})),
             "dt": self.fixed_dt,
             "cfl": self.cfl,

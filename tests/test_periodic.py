@@ -122,6 +122,27 @@ def test_positions_stay_in_the_period(stirred_box):
     assert pos.min() >= 0.0 and pos.max() < 1.0
 
 
+@pytest.mark.cuda
+def test_cuda_periodic_steps_equal_the_cpu_steps():
+    # a drifting lattice placed so that its last column crosses x = 1 in the first step
+    n_side = 12
+    sc = _periodic_box(n_side=n_side, **STIRRED_FLUID)
+    pos = sc.fluid_pos + (0.5 / n_side - 0.002)
+    sc.fluid_pos = np.mod(pos, 1.0)
+    rng = np.random.default_rng(3)
+    sc.fluid_vel = rng.normal(scale=0.2, size=pos.shape) + np.array([[2.0], [1.0]])
+    a = s.Simulation(sc, backend="cpu", dtype="float64")
+    b = s.Simulation(sc, backend="cuda", dtype="float64")
+    for _ in range(3):
+        b.dt = a.dt
+        a.step()
+        b.step()
+    fa, fb = a.fields(), b.fields()
+    assert np.any(fa["pos"][0] < 0.01)  # particles did wrap
+    for k in ("pos", "vel", "rho"):
+        np.testing.assert_allclose(fb[k], fa[k], rtol=1e-10, atol=1e-12, err_msg=k)
+
+
 def test_periodic_channel_with_a_floor_stays_uniform_along_the_period():
     # water 0.25 m deep on a floor, periodic in x: at rest, every particle of a row sees
     # the same neighbourhood, so density and pressure depend on the height only
@@ -144,6 +165,36 @@ def test_periodic_channel_with_a_floor_stays_uniform_along_the_period():
         assert np.ptp(f["vel"][1][sel]) < 1e-9 * vscale, r
     # mirror symmetry along x: no sideways motion beyond rounding
     assert np.abs(f["vel"][0]).max() < 1e-9 * vscale
+
+
+def test_shifting_moves_a_displaced_particle_back_and_carries_the_velocity_field():
+    # a periodic lattice in the shear flow u = (sin(2 pi y), 0), one particle displaced
+    # 0.2 dx in y: the shift points back at its lattice site, is bounded by A U dt, and
+    # the velocity correction is the first-order change of u along it
+    n_side = 16
+    dx = 1.0 / n_side
+    sc = _periodic_box(n_side=n_side, **STIRRED_FLUID)
+    pos = sc.fluid_pos.copy()
+    k = 5 * n_side + 7  # an interior particle
+    pos[1, k] += 0.2 * dx
+    vel = np.stack([np.sin(2 * np.pi * pos[1]), np.zeros(pos.shape[1])])
+    sc.fluid_pos, sc.fluid_vel = pos, vel
+    sim = s.Simulation(sc, shifting=2.0)
+    assert s.Simulation(sc)._shift is None  # A = 0: nothing compiled, nothing run
+    sim.solver.accelerations(sim.dt)
+    dt, umax = 1e-3, 1.0
+    before = sim.fields()
+    bound = sim._shift.apply(dt, umax)
+    after = sim.fields()
+    dr = after["pos"] - before["pos"]
+    du = after["vel"] - before["vel"]
+    assert bound == pytest.approx(2.0 * umax * dt)
+    assert dr[1, k] < 0 and abs(dr[0, k]) < 1e-3 * abs(dr[1, k])
+    assert np.abs(dr).max() <= bound
+    others = np.delete(np.arange(pos.shape[1]), k)
+    assert np.abs(dr[:, others]).max() < 0.6 * abs(dr[1, k])
+    expect = 2 * np.pi * np.cos(2 * np.pi * before["pos"][1, k]) * dr[1, k]
+    assert du[0, k] == pytest.approx(expect, rel=0.1)
 
 
 def test_bounded_grids_and_traversals_are_what_they_were():
@@ -215,3 +266,42 @@ def test_scene_file_round_trip_keeps_the_periodic_axes(tmp_path):
     text = path.read_text().replace('periodic = ["x", "y"]', 'periodic = ["x", "w"]')
     with pytest.raises(s.SceneFileError, match=r"periodic\[1\] = \"w\": must be one of"):
         s.scene.files.loads_scene(text)
+
+
+def test_periodic_kernels_compile_for_cuda_without_float64(monkeypatch):
+    """PTX for sm_90 of every body a periodic float32 run launches (walls, shifting and
+    the wrap included) holds no float64 arithmetic (compile only, no GPU needed)."""
+    import re
+
+    import numba
+
+    from sphnumba import cpu
+
+    cuda_backend = pytest.importorskip("sphnumba.cuda")
+    if cuda_backend.SIMULATOR:
+        pytest.skip("PTX needs the real compiler, not the simulator")
+    seen = {}
+
+    def recording(body, name=None):
+        def call(n, *args):  # record the argument types; run nothing
+            seen.setdefault(body, tuple(numba.typeof(a) for a in (n, *args)))
+
+        return call
+
+    monkeypatch.setattr(cpu, "compile_body", recording)
+    channel = s.Scene(dim=2, dx=1.0 / 16, fluid=s.Fluid(alpha=0.05, nu=1e-3),
+                      domain=((0.0, -0.3), (0.5, 0.6)), periodic=("x",))
+    channel.add_tank(lo=(0.0, 0.0), hi=(0.5, 0.4), open=("x-", "x+", "top"))
+    channel.add_block(lo=(0.0, 0.0), hi=(0.5, 0.25))
+    runs = [(channel, {}), (_periodic_box(**STIRRED_FLUID), {"shifting": 2.0})]
+    for scene, kw in runs:
+        sim = s.Simulation(scene, dtype="float32", **kw)
+        sim.step()
+    # one wrap body per set of periodic axes, (0,) and (0, 1)
+    assert sum(1 for b in seen if b.py_func.__name__ == "wrap_positions") == 2
+    f64 = re.compile(r"\.f64\b")
+    for body, sig in seen.items():
+        sig = (numba.types.int64, *sig[1:])
+        ptx, _ = cuda_backend.cuda.compile_ptx(cuda_backend.kernel_function(body), sig,
+                                               cc=(9, 0))
+        assert not f64.search(ptx), f"{body.py_func.__name__} has float64 arithmetic"

@@ -21,6 +21,18 @@ def make_add_body(dim: int, dtype: type):
 
 
 @cache
+def make_add_scalar_body(dtype: type):
+    """a += c for a scalar field ``a`` and a number ``c`` of ``dtype``, signature
+    ``(i, a, c)``."""
+
+    @physics
+    def add_scalar(i, a, c):
+        a[i] += c
+
+    return add_scalar
+
+
+@cache
 def make_zero_body(dim: int, dtype: type):
     """a = 0, signature ``(i, a)``."""
     (zero,) = typed(dtype, 0)

@@ -17,7 +17,8 @@ this form) is
     d_i = -(G_f + 2 G_b)/rho_i^2,  G_f = sum_j m_j gradW_ij,  G_b = sum_b psi_b gradW_ib,
 
 and relaxed Jacobi updates p_i <- max(0, p_i + omega (rho0 - rho_adv,i - (A p)_i)/a_ii)
-(Ihmsen eq. 10).
+(Ihmsen eq. 10). ``clamp=False`` (a fluid without free surface, e.g. a periodic box)
+drops the max(0, .) and counts expansion as error too.
 
 Signatures::
 
@@ -119,11 +120,13 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
 
 @cache
 def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
-                          has_boundary: bool, periodic: tuple = ()):
+                          has_boundary: bool, periodic: tuple = (), clamp: bool = True):
     """One relaxed Jacobi sweep: (A p)_i from the pressure accelerations ``acc_p`` of
     the current pressures ``p``; writes the updated pressure to ``p_new`` [Pa] and the
     compression error of the current pressures, max(0, rho_adv + (A p) - rho0)/rho0,
-    to ``err`` [-] (only compression counts, so signed errors cannot cancel)."""
+    to ``err`` [-] (only compression counts, so signed errors cannot cancel).
+    ``clamp=False``: pressures may be negative and the error is |rho_adv + (A p) - rho0|
+    / rho0 (no free surface, where expansion is as wrong as compression)."""
     g = kernel_shape(kernel, dim, dtype).g
     t = make_traversal(traversal, dim, dtype, periodic)
     tb = make_traversal("ranges", dim, dtype, periodic)
@@ -170,14 +173,16 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
         rho0 = prm[P.RHO0]
         residual = rho0 - rho_adv[i] - ap
         e = -residual * prm[P.INV_RHO0]
-        if e < zero:
+        if not clamp:
+            e = abs(e)
+        elif e < zero:
             e = zero
         err[i] = e
         d = aii[i]
         pn = zero
         if d < zero:
             pn = p[i] + omega * residual / d
-        if pn < zero:
+        if clamp and pn < zero:
             pn = zero
         p_new[i] = pn
 

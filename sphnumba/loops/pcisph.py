@@ -40,10 +40,11 @@ def make_predict_positions_body(dim: int, dtype: type):
 
 @cache
 def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
-                             has_boundary: bool, periodic: tuple = ()):
+                             has_boundary: bool, periodic: tuple = (), clamp: bool = True):
     """Predicted density at ``pos_pred`` and the pressure correction: writes
     p_new = max(0, p + delta (rho* - rho0)) [Pa] and the compression error
-    max(0, rho* - rho0)/rho0 [-] to ``err``."""
+    max(0, rho* - rho0)/rho0 [-] to ``err``. ``clamp=False`` (no free surface):
+    p_new = p + delta (rho* - rho0), error |rho* - rho0|/rho0."""
     f = kernel_shape(kernel, dim, dtype).f
     t = make_traversal(traversal, dim, dtype, periodic)
     tb = make_traversal("ranges", dim, dtype, periodic)
@@ -83,11 +84,13 @@ def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
                     j = b_advance(bcb, j)
         drho = num * prm[P.W_NORM] - prm[P.RHO0]
         e = drho * prm[P.INV_RHO0]
-        if e < zero:
+        if not clamp:
+            e = abs(e)
+        elif e < zero:
             e = zero
         err[i] = e
         pn = p[i] + delta * drho
-        if pn < zero:
+        if clamp and pn < zero:
             pn = zero
         p_new[i] = pn
 

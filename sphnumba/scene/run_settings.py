@@ -46,6 +46,7 @@ class RunSettings:
     reorder_every: int = _SIM_DEFAULTS["reorder_every"]
     clamp_negative_pressure: bool = _SIM_DEFAULTS["clamp_negative_pressure"]
     lattice_normalise: bool = _SIM_DEFAULTS["lattice_normalise"]
+    shifting: float = _SIM_DEFAULTS["shifting"]
     solver_options: dict = field(default_factory=dict)
     output: str | None = None
     output_format: str = "hdf5"
@@ -76,6 +77,7 @@ class RunSettings:
                                  "neighbours that move into range between rebuilds are missed")
         boolean("run.clamp_negative_pressure", self.clamp_negative_pressure)
         boolean("run.lattice_normalise", self.lattice_normalise)
+        put("shifting", real("run.shifting", self.shifting, 0.0, 20.0))
         put("solver_options", _solver_options(self.solver, self.solver_options))
         if self.output is not None:
             put("output", string("run.output.path", os.fspath(self.output)

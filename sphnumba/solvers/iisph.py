@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from ..loops.elementwise import make_add_scalar_body
 from ..loops.iisph import make_iisph_predict_body, make_iisph_solve_body
 from .incompressible import IncompressibleSolver
 
@@ -52,9 +53,24 @@ class IISPH(IncompressibleSolver):
         key = (feat["dim"], feat["dtype"], feat["kernel"], feat["traversal"],
                feat["has_boundary"])
         self.predict = sim.be.compile_body(make_iisph_predict_body(*key, **self.periodic_kw))
-        self.solve = sim.be.compile_body(make_iisph_solve_body(*key, **self.periodic_kw))
+        self.solve = sim.be.compile_body(make_iisph_solve_body(*key, **self.pressure_kw))
         self.add_scratch("rho_adv")
         self.add_scratch("aii")
+        # a fluid without free surface (clamp off) fills a closed or periodic domain,
+        # where pressure is defined up to a constant: the density source must have zero
+        # mean, or the Jacobi sweeps move the pressure level without bound
+        self.closed = not sim.clamp_negative_pressure
+        if self.closed:
+            self.add_scalar = sim.be.compile_body(make_add_scalar_body(sim.dtype))
+
+    def remove_mean_source(self) -> None:
+        """rho_adv += rho0 - mean(rho_adv): in a closed domain the mean of the advected
+        density is fixed by the volume, so its departure from rho0 is the summation's
+        bias on the current particle arrangement, not a compression to remove."""
+        s = self.sim
+        n = s.fluid.n
+        total, _ = s.be.sum_and_max(self.rho_adv, n)
+        self.add_scalar(n, self.rho_adv, s.dtype(s.scene.fluid.rho0 - total / n))
 
     def solve_pressure(self, dt) -> tuple[int, float, float]:
         """Relaxed Jacobi until the mean compression error <= max_error."""
@@ -65,6 +81,8 @@ class IISPH(IncompressibleSolver):
         omega = s.dtype(o["omega"])
         self.predict(f.n, s.prm, dt, s.dtype(o["warm_start"]), f["pos"], f["vel"], f["acc"],
                      f["rho"], f["m"], f["p"], self.rho_adv, self.aii, *grid, *walls)
+        if self.closed:
+            self.remove_mean_source()
         it = 0
         while True:
             it += 1

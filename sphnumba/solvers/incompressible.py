@@ -52,6 +52,17 @@ class IncompressibleSolver(Solver):
         self.unconverged_steps = 0
         self._wall_reading = None
 
+    @property
+    def pressure_kw(self) -> dict:
+        """Keywords of the pressure-solve bodies beyond the features: the periodic axes,
+        and ``clamp=False`` when the Simulation lets pressures go negative (a fluid
+        without free surface); empty for a bounded scene with the default clamp, so
+        that it compiles what it compiled before."""
+        kw = dict(self.periodic_kw)
+        if not self.sim.clamp_negative_pressure:
+            kw["clamp"] = False
+        return kw
+
     def prime(self) -> None:
         """Nothing lags: boundary masses stay rho0 V_b (no Adami update)."""
 

@@ -55,7 +55,7 @@ class PCISPH(IncompressibleSolver):
         self.predict_positions = be.compile_body(make_predict_positions_body(dim, sim.dtype))
         self.correct = be.compile_body(make_pcisph_correct_body(
             dim, feat["dtype"], feat["kernel"], feat["traversal"], feat["has_boundary"],
-            **self.periodic_kw))
+            **self.pressure_kw))
         self.zero = be.compile_body(make_zero_body(dim, sim.dtype))
         self.add_scratch("pos_pred", vector=True)
         sc = sim.scene
