@@ -37,6 +37,7 @@ def make_density_body(
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
     delta = t.delta
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     tait = make_tait(dtype, clamp_negative)
     (zero,) = typed(dtype, 0)
 
@@ -53,7 +54,11 @@ def make_density_body(
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                if wraps:
+                    dx, dy, dz = delta(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     w = m[j] * f(math.sqrt(r2) * inv_h)
@@ -67,7 +72,11 @@ def make_density_body(
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
                     xj, yj, zj = load(bpos, j)
-                    dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    if wraps:
+                        dx, dy, dz = delta(dx, dy, dz, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         w = bpsi[j] * f(math.sqrt(r2) * inv_h)
@@ -94,6 +103,7 @@ def make_boundary_volume_body(dim: int, dtype: type, kernel: str, periodic: tupl
     tb = make_traversal("ranges", dim, dtype, periodic)
     load, cell_of, b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()
     delta = tb.delta
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     (zero,) = typed(dtype, 0)
 
     @physics
@@ -108,7 +118,11 @@ def make_boundary_volume_body(dim: int, dtype: type, kernel: str, periodic: tupl
             j, stop = b_span(bca, bcb, r)
             while b_more(j, stop):
                 xj, yj, zj = load(bpos, j)
-                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                if wraps:
+                    dx, dy, dz = delta(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     acc += f(math.sqrt(r2) * inv_h)
@@ -139,6 +153,7 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
     t = make_traversal(traversal, dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     delta = t.delta
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     zero, one, inv_gamma = typed(dtype, 0, 1, 1.0 / 7.0)
 
     @physics
@@ -158,7 +173,11 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                if wraps:
+                    dx, dy, dz = delta(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     w = f(math.sqrt(r2) * inv_h)

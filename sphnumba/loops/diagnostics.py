@@ -21,6 +21,7 @@ def make_neighbour_stats_body(dim: int, dtype: type, traversal: str, periodic: t
     t = make_traversal(traversal, dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     delta = t.delta
+    wraps = bool(periodic)  # False: the bounded code, unchanged
 
     @physics
     def neighbour_stats(i, support2, pos, ids, count, s1, s2, gf, gi, rank, ca, cb):
@@ -34,7 +35,11 @@ def make_neighbour_stats_body(dim: int, dtype: type, traversal: str, periodic: t
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                if wraps:
+                    dx, dy, dz = delta(dx, dy, dz, gf)
                 if dx * dx + dy * dy + dz * dz < support2:
                     v = ids[j] + 1
                     c += 1

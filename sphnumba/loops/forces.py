@@ -44,6 +44,7 @@ def make_forces_body(
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
     delta = t.delta
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     terms = make_terms(dtype)
     pressure_pair = terms["pressure_pair"]
     av_pair = terms["artificial_viscosity_pair"]
@@ -91,7 +92,11 @@ def make_forces_body(
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                if wraps:
+                    dx, dy, dz = delta(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2 and j != i:
                     gw = gnorm * g(math.sqrt(r2) * inv_h)
@@ -123,7 +128,11 @@ def make_forces_body(
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
                     xj, yj, zj = load(bpos, j)
-                    dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    if wraps:
+                        dx, dy, dz = delta(dx, dy, dz, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         gw = gnorm * g(math.sqrt(r2) * inv_h)

@@ -51,6 +51,7 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
     delta = t.delta
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     zero, one, two = typed(dtype, 0, 1, 2)
 
     @physics
@@ -76,7 +77,11 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                if wraps:
+                    dx, dy, dz = delta(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2 and j != i:
                     gw = m[j] * gnorm * g(math.sqrt(r2) * inv_h)
@@ -98,7 +103,11 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
                     xj, yj, zj = load(bpos, j)
-                    dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    if wraps:
+                        dx, dy, dz = delta(dx, dy, dz, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         gw = bpsi[j] * gnorm * g(math.sqrt(r2) * inv_h)
@@ -133,6 +142,7 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
     delta = t.delta
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     (zero,) = typed(dtype, 0)
 
     @physics
@@ -150,7 +160,11 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                if wraps:
+                    dx, dy, dz = delta(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2 and j != i:
                     gw = m[j] * gnorm * g(math.sqrt(r2) * inv_h)
@@ -163,7 +177,11 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
                     xj, yj, zj = load(bpos, j)
-                    dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    if wraps:
+                        dx, dy, dz = delta(dx, dy, dz, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         gw = bpsi[j] * gnorm * g(math.sqrt(r2) * inv_h)

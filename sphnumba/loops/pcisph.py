@@ -51,6 +51,7 @@ def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
     separation = t.delta  # (the argument delta is PCISPH's stiffness)
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     (zero,) = typed(dtype, 0)
 
     @physics
@@ -66,7 +67,11 @@ def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos_pred, j)
-                dx, dy, dz = separation(xi - xj, yi - yj, zi - zj, gf)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                if wraps:
+                    dx, dy, dz = separation(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     num += m[j] * f(math.sqrt(r2) * inv_h)
@@ -77,7 +82,11 @@ def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
                     xj, yj, zj = load(bpos, j)
-                    dx, dy, dz = separation(xi - xj, yi - yj, zi - zj, gf)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    if wraps:
+                        dx, dy, dz = separation(dx, dy, dz, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         num += bpsi[j] * f(math.sqrt(r2) * inv_h)

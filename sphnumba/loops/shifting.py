@@ -46,6 +46,7 @@ def make_shift_body(dim: int, dtype: type, kernel: str, traversal: str, has_boun
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
     delta = t.delta
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     zero, one = typed(dtype, 0, 1)
     three_d = dim == 3
 
@@ -76,7 +77,11 @@ def make_shift_body(dim: int, dtype: type, kernel: str, traversal: str, has_boun
             j, stop = span(ca, cb, r)
             while more(j, stop):
                 xj, yj, zj = load(pos, j)
-                dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                dx = xi - xj
+                dy = yi - yj
+                dz = zi - zj
+                if wraps:
+                    dx, dy, dz = delta(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2 and j != i:
                     vw = m[j] / rho[j] * gnorm * g(math.sqrt(r2) * inv_h)
@@ -106,7 +111,11 @@ def make_shift_body(dim: int, dtype: type, kernel: str, traversal: str, has_boun
                 j, stop = b_span(bca, bcb, r)
                 while b_more(j, stop):
                     xj, yj, zj = load(bpos, j)
-                    dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+                    dx = xi - xj
+                    dy = yi - yj
+                    dz = zi - zj
+                    if wraps:
+                        dx, dy, dz = delta(dx, dy, dz, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         vw = bpsi[j] * prm[P.INV_RHO0] * gnorm * g(math.sqrt(r2) * inv_h)

@@ -15,7 +15,11 @@ The loop in a body reads::
         j, stop = span(ca, cb, r)
         while more(j, stop):
             xj, yj, zj = load(pos, j)
-            dx, dy, dz = delta(xi - xj, yi - yj, zi - zj, gf)
+            dx = xi - xj
+            dy = yi - yj
+            dz = zi - zj
+            if wraps:  # = bool(periodic), a compile-time constant
+                dx, dy, dz = delta(dx, dy, dz, gf)
             ...
             j = advance(cb, j)
 
@@ -23,9 +27,12 @@ Periodic axes (``periodic``, a sorted tuple of axis numbers, 0 = x) are compiled
 ``cell_of`` and ``cell_rank_at`` wrap cell coordinates around those axes instead of
 clamping them or leaving the grid, and ``delta`` takes the minimum image of a pair's
 separation, with the grid parameters ``gf`` extended by the periods (see
-``sphnumba.neighbours.grid.Grid.float_params``). Without periodic axes ``delta`` is the
-identity and the other helpers are those of a bounded grid, so such scenes compile the
-same code as before periodicity existed.
+``sphnumba.neighbours.grid.Grid.float_params``). Without periodic axes the helpers are
+those of a bounded grid and ``delta`` (the identity) is never called: even an inlined
+identity call reorders the machine code, whereas the constant-false branch leaves the
+same instructions and bit-identical results (checked on the dam break, WCSPH with both
+strategies, and the hydrostatic tank with PCISPH and IISPH, against the code before
+periodicity).
 """
 
 from __future__ import annotations
