@@ -13,8 +13,9 @@ Re = 100, c0 = 10 U.
 A Lagrangian lattice cannot follow this flow unaided: near the four stagnation points
 the particle spacing shrinks as e^(-2 pi U t / L) across the flow and grows along it, so
 by t ~ 0.15 L/U plain SPH interpolates on rows 0.4 dx apart with gaps of 2.5 dx, and
-summation density and pressure turn to noise (plain WCSPH, cubic spline h = 1.3 dx: the
-velocity error reaches 60 % of U at t = 0.2 at every resolution). The case therefore
+summation density and pressure turn to noise (plain WCSPH, cubic spline h = 1.3 dx: an
+L2 velocity error of 63 % at t = 0.2 s at L/dx = 40, and the top speed 30-50 % below the
+analytic decay by t = 0.4 s at L/dx = 20 and 40 alike). The case therefore
 runs with particle shifting (``Simulation(shifting=A)``, ``sphnumba.shifting``), the
 Wendland C2 kernel at h = 2 dx (wide enough for the stretched lattice, and free of the
 pairing instability of wide B-splines) and the Shepard-normalised density.
