@@ -12,10 +12,12 @@ import numpy as np
 from .backends import get_backend
 from .neighbours.grid import Grid
 from .neighbours.search import NeighbourSearch, static_cell_ranges, validate_strategy
+from .periodic import domain_check_bounds, periodic_wrap
 from .physics import params as P
 from .physics.eos import tait_stiffness
 from .physics.kernels import kernel_shape, lattice_moments
 from .scene.scene import Scene
+from .shifting import check_shifting, particle_shifting
 from .solvers import solver_class
 from .start_checks import check_coincident, check_start_density
 from .state import ParticleSet
@@ -60,9 +62,15 @@ class Simulation:
     limit 0.125 h^2/nu, at most ``max_dt``); density: "summation" | "shepard";
     skin [m] / rebuild_every / reorder_every: see ``sphnumba.neighbours.search``;
     lattice_normalise: scale W and grad W so that their discrete moments are exact on the
-    initial particle lattice (removes a resolution-independent ~1 % pressure bias).
+    initial particle lattice (removes a resolution-independent ~1 % pressure bias);
+    clamp_negative_pressure: pressures below zero are set to zero (free surfaces); False
+    for a fluid filling a closed or periodic domain, where PCISPH and IISPH then also
+    count expansion as density error and IISPH keeps its density source mean-free.
     A scene's emitters (``Scene.add_emitter``) add particles after steps
-    (``sphnumba.emission``); ``n_fluid`` is the current count.
+    (``sphnumba.emission``); ``n_fluid`` is the current count. shifting: particle-shifting
+    coefficient A (0: off; for flows without a free surface, see ``sphnumba.shifting``).
+    Periodic scene axes (``Scene.set_periodic``) wrap positions after each step
+    (``sphnumba.periodic``).
     """
 
     #: optional ``mark(phase)`` callable; the benchmark uses it to time phases
@@ -77,7 +85,8 @@ class Simulation:
                  cfl: float = 0.25, force_cfl: float = 0.25, max_dt: float = 1e-2,
                  density: str = "summation", skin: float = 0.0, rebuild_every: int = 1,
                  reorder_every: int = 10, clamp_negative_pressure: bool = True,
-                 lattice_normalise: bool = True, solver_options: dict | None = None):
+                 lattice_normalise: bool = True, solver_options: dict | None = None,
+                 shifting: float = 0.0):
         # every constructor argument but the scene, so that a checkpoint can rebuild the run
         self.init_args = {k: v for k, v in locals().items() if k not in ("self", "scene")}
         if not isinstance(scene, Scene):
@@ -105,6 +114,7 @@ class Simulation:
         self.density_method = density
         self.clamp_negative_pressure = clamp_negative_pressure
         self.lattice_normalise = lattice_normalise
+        self.shifting = check_shifting(shifting)
         self.options = dict(skin=skin, rebuild_every=rebuild_every, reorder_every=reorder_every)
 
         built = scene.build(compressible=cls.acoustic_cfl)
@@ -114,7 +124,8 @@ class Simulation:
         self.c0 = built.c0
         self.n_wall = built.n_wall
         self.lo, self.hi = built.lo, built.hi
-        self.grid = Grid(self.dim, tuple(self.lo), tuple(self.hi), scene.support + skin)
+        self.grid = Grid(self.dim, tuple(self.lo), tuple(self.hi), scene.support + skin,
+                         periodic=scene.periodic_axes)
         self._solver_cls = cls
         if getattr(scene, "emitters", None):
             from .emission import EmitterSet
@@ -126,7 +137,9 @@ class Simulation:
         self.neigh = NeighbourSearch(self.be, self.grid, neighbours, self.fluid, self.dtype,
                                      skin, rebuild_every, reorder_every)
         self._setup_walls(built)
+        self._wrap = periodic_wrap(self)
         self.solver = cls(self, **(solver_options or {}))
+        self._shift = particle_shifting(self, self.shifting)
         self.t = 0.0
         self.step_count = 0
         self.diagnostics: dict = {}
@@ -200,8 +213,9 @@ class Simulation:
             prm[P.VORTEX_INV_R2] = 1.0 / v.radius**2
         self.prm_host = prm
         self.prm = be.asarray(prm.astype(dt))
-        self.lo_dev = be.asarray(self.lo.astype(dt))
-        self.hi_dev = be.asarray(self.hi.astype(dt))
+        lo, hi = self._check_bounds = domain_check_bounds(self.lo, self.hi, sc.periodic_axes)
+        self.lo_dev = be.asarray(lo.astype(dt))
+        self.hi_dev = be.asarray(hi.astype(dt))
         self.stats = be.asarray(np.zeros(3, dtype=dt))
 
     def _setup_walls(self, built) -> None:
@@ -294,7 +308,13 @@ class Simulation:
         if bad > 0 or not (math.isfinite(vmax2) and math.isfinite(amax2)):
             self._fail(int(bad))
         vmax, amax = math.sqrt(vmax2), math.sqrt(amax2)
-        self.neigh.moved(vmax * dt)
+        moved = vmax * dt
+        if self._shift is not None:
+            moved += self._shift.apply(dt, vmax)
+            self._mark("shift")
+        if self._wrap is not None:
+            self._wrap(f.n, f["pos"], self.neigh.gf)
+        self.neigh.moved(moved)
         self.t += dt
         self.step_count += 1
         if self.emitters is not None:  # new particles enter between steps
@@ -311,7 +331,7 @@ class Simulation:
         pos = self.fluid.host("pos")
         vel = self.fluid.host("vel")
         ids = self.fluid.host("id")
-        lo, hi = self.lo[:, None], self.hi[:, None]
+        lo, hi = self._check_bounds[0][:, None], self._check_bounds[1][:, None]
         wrong = ~np.all((pos >= lo) & (pos < hi), axis=0) | ~np.all(np.isfinite(vel), axis=0)
         k = np.flatnonzero(wrong)[:5]
 
@@ -414,6 +434,7 @@ class Simulation:
             "dtype": np.dtype(self.dtype).name,
             "density": self.density_method,
             "lattice_normalise": self.lattice_normalise,
+            "shifting": self.shifting,
             "solver_options": dict(getattr(self.solver, "options", {})),
             "dt": self.fixed_dt,
             "cfl": self.cfl,

@@ -34,14 +34,17 @@ from .traversal import make_traversal
 def make_forces_body(
     dim: int, dtype: type, kernel: str, traversal: str, has_boundary: bool,
     pressure: bool, artificial: bool, laminar: bool, wall_viscosity: bool,
-    walls: str = "adami", gravity: bool = True, vortex: bool = False,
+    walls: str = "adami", gravity: bool = True, vortex: bool = False, periodic: tuple = (),
 ):
-    """Build the acceleration body for one feature set (see module docstring)."""
+    """Build the acceleration body for one feature set (see module docstring);
+    ``periodic``: the axes that wrap around (``sphnumba.loops.traversal``)."""
     g = kernel_shape(kernel, dim, dtype).g
-    t = make_traversal(traversal, dim, dtype)
-    tb = make_traversal("ranges", dim, dtype)
+    t = make_traversal(traversal, dim, dtype, periodic)
+    tb = make_traversal("ranges", dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    delta = t.delta
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     terms = make_terms(dtype)
     pressure_pair = terms["pressure_pair"]
     av_pair = terms["artificial_viscosity_pair"]
@@ -92,6 +95,8 @@ def make_forces_body(
                 dx = xi - xj
                 dy = yi - yj
                 dz = zi - zj
+                if wraps:
+                    dx, dy, dz = delta(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2 and j != i:
                     gw = gnorm * g(math.sqrt(r2) * inv_h)
@@ -126,6 +131,8 @@ def make_forces_body(
                     dx = xi - xj
                     dy = yi - yj
                     dz = zi - zj
+                    if wraps:
+                        dx, dy, dz = delta(dx, dy, dz, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         gw = gnorm * g(math.sqrt(r2) * inv_h)

@@ -17,7 +17,8 @@ this form) is
     d_i = -(G_f + 2 G_b)/rho_i^2,  G_f = sum_j m_j gradW_ij,  G_b = sum_b psi_b gradW_ib,
 
 and relaxed Jacobi updates p_i <- max(0, p_i + omega (rho0 - rho_adv,i - (A p)_i)/a_ii)
-(Ihmsen eq. 10).
+(Ihmsen eq. 10). ``clamp=False`` (a fluid without free surface, e.g. a periodic box)
+drops the max(0, .) and counts expansion as error too.
 
 Signatures::
 
@@ -40,15 +41,17 @@ from .traversal import make_traversal
 
 @cache
 def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
-                            has_boundary: bool):
+                            has_boundary: bool, periodic: tuple = ()):
     """Advected density rho_adv [kg/m^d] and the diagonal a_ii [kg/m^d per Pa] of A
     from the non-pressure accelerations in ``acc``; scales the warm-start pressure
     ``p`` by ``warm`` (Ihmsen et al. 2014 use 0.5)."""
     g = kernel_shape(kernel, dim, dtype).g
-    t = make_traversal(traversal, dim, dtype)
-    tb = make_traversal("ranges", dim, dtype)
+    t = make_traversal(traversal, dim, dtype, periodic)
+    tb = make_traversal("ranges", dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    delta = t.delta
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     zero, one, two = typed(dtype, 0, 1, 2)
 
     @physics
@@ -77,6 +80,8 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
                 dx = xi - xj
                 dy = yi - yj
                 dz = zi - zj
+                if wraps:
+                    dx, dy, dz = delta(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2 and j != i:
                     gw = m[j] * gnorm * g(math.sqrt(r2) * inv_h)
@@ -101,6 +106,8 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
                     dx = xi - xj
                     dy = yi - yj
                     dz = zi - zj
+                    if wraps:
+                        dx, dy, dz = delta(dx, dy, dz, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         gw = bpsi[j] * gnorm * g(math.sqrt(r2) * inv_h)
@@ -122,16 +129,20 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
 
 @cache
 def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
-                          has_boundary: bool):
+                          has_boundary: bool, periodic: tuple = (), clamp: bool = True):
     """One relaxed Jacobi sweep: (A p)_i from the pressure accelerations ``acc_p`` of
     the current pressures ``p``; writes the updated pressure to ``p_new`` [Pa] and the
     compression error of the current pressures, max(0, rho_adv + (A p) - rho0)/rho0,
-    to ``err`` [-] (only compression counts, so signed errors cannot cancel)."""
+    to ``err`` [-] (only compression counts, so signed errors cannot cancel).
+    ``clamp=False``: pressures may be negative and the error is |rho_adv + (A p) - rho0|
+    / rho0 (no free surface, where expansion is as wrong as compression)."""
     g = kernel_shape(kernel, dim, dtype).g
-    t = make_traversal(traversal, dim, dtype)
-    tb = make_traversal("ranges", dim, dtype)
+    t = make_traversal(traversal, dim, dtype, periodic)
+    tb = make_traversal("ranges", dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    delta = t.delta
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     (zero,) = typed(dtype, 0)
 
     @physics
@@ -152,6 +163,8 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
                 dx = xi - xj
                 dy = yi - yj
                 dz = zi - zj
+                if wraps:
+                    dx, dy, dz = delta(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2 and j != i:
                     gw = m[j] * gnorm * g(math.sqrt(r2) * inv_h)
@@ -167,6 +180,8 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
                     dx = xi - xj
                     dy = yi - yj
                     dz = zi - zj
+                    if wraps:
+                        dx, dy, dz = delta(dx, dy, dz, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         gw = bpsi[j] * gnorm * g(math.sqrt(r2) * inv_h)
@@ -176,14 +191,16 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
         rho0 = prm[P.RHO0]
         residual = rho0 - rho_adv[i] - ap
         e = -residual * prm[P.INV_RHO0]
-        if e < zero:
+        if not clamp:
+            e = abs(e)
+        elif e < zero:
             e = zero
         err[i] = e
         d = aii[i]
         pn = zero
         if d < zero:
             pn = p[i] + omega * residual / d
-        if pn < zero:
+        if clamp and pn < zero:
             pn = zero
         p_new[i] = pn
 

@@ -40,15 +40,18 @@ def make_predict_positions_body(dim: int, dtype: type):
 
 @cache
 def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
-                             has_boundary: bool):
+                             has_boundary: bool, periodic: tuple = (), clamp: bool = True):
     """Predicted density at ``pos_pred`` and the pressure correction: writes
     p_new = max(0, p + delta (rho* - rho0)) [Pa] and the compression error
-    max(0, rho* - rho0)/rho0 [-] to ``err``."""
+    max(0, rho* - rho0)/rho0 [-] to ``err``. ``clamp=False`` (no free surface):
+    p_new = p + delta (rho* - rho0), error |rho* - rho0|/rho0."""
     f = kernel_shape(kernel, dim, dtype).f
-    t = make_traversal(traversal, dim, dtype)
-    tb = make_traversal("ranges", dim, dtype)
+    t = make_traversal(traversal, dim, dtype, periodic)
+    tb = make_traversal("ranges", dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    separation = t.delta  # (the argument delta is PCISPH's stiffness)
+    wraps = bool(periodic)  # False: the bounded code, unchanged
     (zero,) = typed(dtype, 0)
 
     @physics
@@ -67,6 +70,8 @@ def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
                 dx = xi - xj
                 dy = yi - yj
                 dz = zi - zj
+                if wraps:
+                    dx, dy, dz = separation(dx, dy, dz, gf)
                 r2 = dx * dx + dy * dy + dz * dz
                 if r2 < s2:
                     num += m[j] * f(math.sqrt(r2) * inv_h)
@@ -80,17 +85,21 @@ def make_pcisph_correct_body(dim: int, dtype: type, kernel: str, traversal: str,
                     dx = xi - xj
                     dy = yi - yj
                     dz = zi - zj
+                    if wraps:
+                        dx, dy, dz = separation(dx, dy, dz, gf)
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < s2:
                         num += bpsi[j] * f(math.sqrt(r2) * inv_h)
                     j = b_advance(bcb, j)
         drho = num * prm[P.W_NORM] - prm[P.RHO0]
         e = drho * prm[P.INV_RHO0]
-        if e < zero:
+        if not clamp:
+            e = abs(e)
+        elif e < zero:
             e = zero
         err[i] = e
         pn = p[i] + delta * drho
-        if pn < zero:
+        if clamp and pn < zero:
             pn = zero
         p_new[i] = pn
 

@@ -21,6 +21,7 @@ from ..physics.eos import hydrostatic_density
 from ..physics.kernels import KERNELS
 from .lattice import lattice_points, shell_points
 from .obstacles import BoxObstacle, obstacle_points
+from .periodic import axis_numbers, check_periodic_scene, periodic_names
 from .solids import (
     Solid,
     akinci_volumes,
@@ -144,7 +145,9 @@ class Scene:
     flow speed [m/s] (default sqrt(2 g H_fall), or an emitter's jet speed plus its fall
     if larger); gravity [m/s^2]; emitters: nozzles adding fluid during the run
     (``add_emitter``, ``sphnumba.scene.emitters``); obstacles: solid boxes of wall
-    particles standing in the flow (``add_obstacle``, ``sphnumba.scene.obstacles``).
+    particles standing in the flow (``add_obstacle``, ``sphnumba.scene.obstacles``);
+    periodic: axes ("x", "y", "z") along which the domain is a period
+    (``set_periodic``, ``sphnumba.scene.periodic``).
     """
 
     dim: int
@@ -163,6 +166,7 @@ class Scene:
     vortex: object | None = None
     emitters: list = field(default_factory=list)
     obstacles: list[BoxObstacle] = field(default_factory=list)
+    periodic: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.dim, numbers.Integral) or isinstance(self.dim, bool) \
@@ -206,6 +210,7 @@ class Scene:
         emitters, self.emitters = list(self.emitters), []
         for e in emitters:
             self.add_emitter(e)
+        self.periodic = periodic_names(self.periodic, self.dim)
 
     # -- building ---------------------------------------------------------------
     def _box(self, name: str, lo, hi) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -482,6 +487,19 @@ class Scene:
         self.vortex = Vortex(centre, strength, radius, axis, enabled).checked(self.dim)
         return self
 
+    def set_periodic(self, *axes: str) -> Scene:
+        """Make the domain periodic along ``axes`` ("x", "y", "z"; none: bounded again):
+        there Scene.domain's lo..hi is the period [m], particles leaving through one face
+        re-enter through the other and interact across it. Tanks must be open on both
+        sides of a periodic axis. Returns self."""
+        self.periodic = periodic_names(axes, self.dim)
+        return self
+
+    @property
+    def periodic_axes(self) -> tuple[int, ...]:
+        """The periodic axes as numbers (0 = x), sorted."""
+        return axis_numbers(self.periodic)
+
     # -- particles -------------------------------------------------------------------
     def build(self, compressible: bool = True) -> BuiltScene:
         """Sample the scene into particles (host numpy, float64) and check it is runnable.
@@ -493,6 +511,7 @@ class Scene:
         if not self.blocks and not self.emitters:
             raise SceneError("the scene has no fluid: add a fluid block (Scene.add_block) "
                              "or an emitter (Scene.add_emitter)")
+        check_periodic_scene(self)
         dx, dim = self.dx, self.dim
         c0 = self.speed_of_sound()
         rho0 = self.fluid.rho0
