@@ -63,15 +63,6 @@ class IISPH(IncompressibleSolver):
         if self.closed:
             self.add_scalar = sim.be.compile_body(make_add_scalar_body(sim.dtype))
 
-    def remove_mean_source(self) -> None:
-        """rho_adv += rho0 - mean(rho_adv): in a closed domain the mean of the advected
-        density is fixed by the volume, so its departure from rho0 is the summation's
-        bias on the current particle arrangement, not a compression to remove."""
-        s = self.sim
-        n = s.fluid.n
-        total, _ = s.be.sum_and_max(self.rho_adv, n)
-        self.add_scalar(n, self.rho_adv, s.dtype(s.scene.fluid.rho0 - total / n))
-
     def solve_pressure(self, dt) -> tuple[int, float, float]:
         """Relaxed Jacobi until the mean compression error <= max_error."""
         s = self.sim
@@ -82,7 +73,11 @@ class IISPH(IncompressibleSolver):
         self.predict(f.n, s.prm, dt, s.dtype(o["warm_start"]), f["pos"], f["vel"], f["acc"],
                      f["rho"], f["m"], f["p"], self.rho_adv, self.aii, *grid, *walls)
         if self.closed:
-            self.remove_mean_source()
+            # rho_adv += rho0 - mean(rho_adv): in a closed domain the mean of the advected
+            # density is fixed by the volume, so its departure from rho0 is the summation's
+            # bias on the current particle arrangement, not a compression to remove
+            total, _ = s.be.sum_and_max(self.rho_adv, f.n)
+            self.add_scalar(f.n, self.rho_adv, s.dtype(s.scene.fluid.rho0 - total / f.n))
         it = 0
         while True:
             it += 1

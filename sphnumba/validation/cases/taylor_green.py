@@ -145,7 +145,7 @@ PCISPH_SKIP = (
     "the iteration count, and the vortex lost 83 % of its speed by t = 0.5 s at L/dx = 32 "
     "(cubic spline, h = 1.3 dx; with the Wendland kernel at h = 2 dx the corrector diverged "
     "within 40 steps). It needs a mean-density constraint in the corrector, as IISPH has "
-    "(sphnumba.solvers.iisph, remove_mean_source).")
+    "(sphnumba.solvers.iisph, solve_pressure).")
 
 DESCRIPTION = f"""\
 The 2D Taylor-Green vortex (Re = {RE:g}, L = U = 1, rho0 = {RHO0:g}, c0 = 10 U) in a box
