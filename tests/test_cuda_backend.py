@@ -149,9 +149,15 @@ def test_implicit_solver_step_equals_cpu(solver, dtype):
         return
     assert rel("pos") <= 1e-5
     # float32 rounding of the pressures (eps p_max per iteration, k iterations) over the
-    # kernel support gives accelerations differing by ~ k eps p_max / (rho0 h); 10x allowed
+    # kernel support gives accelerations differing by ~ k eps p_max / (rho0 h); PCISPH's
+    # update p += delta (rho* - rho0) also carries the rounding of the predicted density,
+    # eps rho0, times delta (Solenthaler & Pajarola 2009, eq. 8: ~ rho0^2 / (dt^2 m^2 ...),
+    # 2.6 Pa per kg/m^3 here, 8x eps p_max); 10x allowed
     eps = np.finfo(np.float32).eps
-    bound = 10 * k * eps * np.abs(fa["p"]).max() / (sc.fluid.rho0 * sc.h) * dt
+    dp = eps * np.abs(fa["p"]).max()
+    if solver == "pcisph":
+        dp += a.solver.delta_dt2 / dt**2 * eps * sc.fluid.rho0
+    bound = 10 * k * dp / (sc.fluid.rho0 * sc.h) * dt
     dv = np.abs(fa["vel"] - fb["vel"]).max()
     assert dv <= bound + 1e-5 * np.abs(fa["vel"]).max(), (dv, bound)
 
