@@ -188,7 +188,7 @@ def kernel_function(body, name: str | None = None):
 def compile_body(body, name: str | None = None):
     """Wrap a per-particle body in a one-thread-per-particle kernel; ``launch(n, *args)``."""
     fn = kernel_function(body, name)
-    return _Launcher(cuda.jit(fastmath=FASTMATH)(fn) if FASTMATH else cuda.jit(fn), fn.__name__)
+    return _Launcher(cuda.jit(fastmath=FASTMATH)(fn), fn.__name__)
 
 
 @cuda.jit
