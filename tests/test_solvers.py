@@ -32,8 +32,10 @@ def summation_density(sim):
 
 @pytest.mark.parametrize("solver", IMPLICIT)
 def test_converges_to_its_tolerance_on_a_compressed_block(solver):
-    # ~2 % (IISPH) and ~6 % (PCISPH) compressed: both well outside their tolerances
-    sim = compressed_block(solver, squeeze=0.99 if solver == "iisph" else 0.97)
+    # ~2 % (IISPH) and ~6 % (PCISPH) compressed: both well outside their tolerances;
+    # IISPH with its classic one-step source (relaxation 1), which must remove it all
+    options = {"relaxation": 1.0} if solver == "iisph" else {}
+    sim = compressed_block(solver, squeeze=0.99 if solver == "iisph" else 0.97, **options)
     tol = sim.solver.options["max_error"]
     rho = summation_density(sim)
     before = np.maximum(rho - 1000.0, 0).max() / 1000.0
@@ -51,6 +53,35 @@ def test_converges_to_its_tolerance_on_a_compressed_block(solver):
         assert measured == pytest.approx(d["error"], rel=1e-6, abs=1e-9)
     else:
         assert measured <= 1.5 * tol
+
+
+@pytest.mark.parametrize("relaxation", [0.3, 0.5])
+def test_iisph_relaxed_source_removes_its_fraction_of_the_compression_per_step(relaxation):
+    # Asai et al. 2012: a step removes the fraction gamma of the present density
+    # deviation, so a block at rest 2 % compressed loses gamma of it in the first step;
+    # later steps also carry the velocity the earlier ones gave, so the decay is at
+    # least as fast as (1 - gamma)^k; the stop rule (compression + rate dt / gamma <=
+    # max_error) holds at every step
+    sim = compressed_block("iisph", squeeze=0.99, relaxation=relaxation)
+    tol = sim.solver.options["max_error"]
+
+    def compression():
+        return (np.maximum(summation_density(sim) - 1000.0, 0) / 1000.0).mean()
+
+    e0 = compression()
+    k = int(np.ceil(np.log(tol / e0) / np.log(1 - relaxation)))
+    history = []
+    for _ in range(k):
+        d = sim.step()
+        assert d["converged"] and d["error"] <= tol
+        history.append(compression())
+    # the linearised continuity equation neglects terms of second order in the strain
+    # (2 %): the first step within 10 % of (1 - gamma) e0
+    assert abs(history[0] / ((1 - relaxation) * e0) - 1) < 0.1, (e0, history)
+    for j, e in enumerate(history):
+        assert e <= 1.1 * (1 - relaxation) ** (j + 1) * e0 + tol, (e0, history)
+    # after k steps, (1 - gamma)^k e0 < tol: within the tolerance (1.5 x as above)
+    assert history[-1] <= 1.5 * tol, (k, history)
 
 
 @pytest.mark.parametrize("solver", IMPLICIT)
@@ -99,7 +130,8 @@ def test_time_step_follows_the_flow_speed_not_c0(solver):
      ("pcisph", {"max_iterations": 0}, "max_iterations"),
      ("pcisph", {"min_iterations": 9, "max_iterations": 3}, "min_iterations"),
      ("pcisph", {"omega": 0.5}, "no option"), ("wcsph", {"max_error": 0.01}, "no option"),
-     ("iisph", {"max_iterations": 2.5}, "integer")])
+     ("iisph", {"max_iterations": 2.5}, "integer"), ("iisph", {"relaxation": 0}, "relaxation"),
+     ("iisph", {"relaxation": 1.5}, "relaxation"), ("pcisph", {"relaxation": 0.3}, "no option")])
 def test_bad_solver_options_are_refused_before_work(solver, options, match):
     sc = s.make_case("hydrostatic-tank-2d", dx=0.1)
     with pytest.raises(ValueError, match=match):
@@ -154,6 +186,24 @@ def test_hydrostatic_tank_2d_bottom_pressure(solver):
         assert r["density_err_mean"] <= 1e-3, r
     else:
         assert r["density_err_max"] <= 1e-2, r
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("setting", [{"dt": 1.4e-3}, {"dtype": np.float32}],
+                         ids=["dt-1.4ms", "float32"])
+def test_iisph_tank_comes_to_rest_at_small_steps_and_in_float32(setting):
+    # the settings at which the unrelaxed source with plain wall mirroring bounced
+    # (kinetic energy 1-5 J, floor -37 % .. +28 %): the tank must come to rest and hold
+    from validation.hydrostatic import run_hydrostatic
+
+    r = run_hydrostatic(2, dx=0.025, t_end=2.0, window=0.5, solver="iisph", backend="cpu",
+                        **setting)
+    assert abs(r["p_floor"] / r["p_bottom_ref"] - 1) < 0.01, r
+    assert abs(r["p_bottom"] / r["p_bottom_ref"] - 1) < 0.02, r
+    # at rest: rms speed below 0.1 % of the gravity-wave speed sqrt(g H) of the column
+    # (1000 kg of water per metre of width: ke < 0.5 * 1000 * (1e-3 sqrt(g))^2)
+    assert r["ke"] < 0.5 * 1000.0 * (1e-3 * np.sqrt(9.81)) ** 2, r
+    assert r["density_err_mean"] <= 1e-3 * (1 + 1e-3), r
 
 
 @pytest.mark.slow

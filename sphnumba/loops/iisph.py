@@ -20,6 +20,21 @@ and relaxed Jacobi updates p_i <- max(0, p_i + omega (rho0 - rho_adv,i - (A p)_i
 (Ihmsen eq. 10). ``clamp=False`` (a fluid without free surface, e.g. a periodic box)
 drops the max(0, .) and counts expansion as error too.
 
+``relax`` = gamma < 1 relaxes the density-invariance part of the source (Asai, Aly,
+Sonoda and Sakai 2012, "A stabilized incompressible SPH method by relaxing the density
+invariance condition", Journal of Applied Mathematics): the step removes the fraction gamma of the
+present density deviation instead of all of it,
+
+    rho_adv,i = rho0 + gamma (rho_i - rho0) + dt sum_j m_j (v_adv,i - v_adv,j).gradW_ij
+                + dt sum_b psi_b v_adv,i.gradW_ib,
+
+so that summation-density noise of relative size e asks for a pressure gamma e rho0 /
+(dt^2 ...) rather than e rho0 / (dt^2 ...), which at small dt drove the wall rows of a
+tank at rest into growing oscillations. The error a sweep reports is divided by gamma:
+at rest it is the present compression, in motion the present compression plus the rate
+of compression times dt / gamma (the relaxation horizon), so the tolerance still bounds
+the density error.
+
 Signatures::
 
     predict(i, prm, dt, warm, pos, vel, acc, rho, m, p, rho_adv, aii,
@@ -41,10 +56,11 @@ from .traversal import make_traversal
 
 @cache
 def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
-                            has_boundary: bool, periodic: tuple = ()):
-    """Advected density rho_adv [kg/m^d] and the diagonal a_ii [kg/m^d per Pa] of A
-    from the non-pressure accelerations in ``acc``; scales the warm-start pressure
-    ``p`` by ``warm`` (Ihmsen et al. 2014 use 0.5)."""
+                            has_boundary: bool, periodic: tuple = (), relax: float = 1.0):
+    """Advected density rho_adv [kg/m^d] (its density-invariance part relaxed by
+    ``relax``) and the diagonal a_ii [kg/m^d per Pa] of A from the non-pressure
+    accelerations in ``acc``; scales the warm-start pressure ``p`` by ``warm``
+    (Ihmsen et al. 2014 use 0.5)."""
     g = kernel_shape(kernel, dim, dtype).g
     t = make_traversal(traversal, dim, dtype, periodic)
     tb = make_traversal("ranges", dim, dtype, periodic)
@@ -53,6 +69,8 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
     delta = t.delta
     wraps = bool(periodic)  # False: the bounded code, unchanged
     zero, one, two = typed(dtype, 0, 1, 2)
+    relaxed = relax != 1.0  # False: the classic IISPH source, unchanged
+    (gamma,) = typed(dtype, relax)
 
     @physics
     def predict(i, prm, dt, warm, pos, vel, acc, rho, m, p, rho_adv, aii, gf, gi, rank, ca,
@@ -120,7 +138,11 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
         inv_r2 = one / (rho_i * rho_i)
         d_dot = -((gfx + two * gbx) * (gfx + gbx) + (gfy + two * gby) * (gfy + gby)
                   + (gfz + two * gbz) * (gfz + gbz))
-        rho_adv[i] = rho_i + dt * div
+        if relaxed:
+            rho0 = prm[P.RHO0]
+            rho_adv[i] = rho0 + gamma * (rho_i - rho0) + dt * div
+        else:
+            rho_adv[i] = rho_i + dt * div
         aii[i] = dt * dt * inv_r2 * (d_dot - m[i] * sg2)
         p[i] = warm * p[i]
 
@@ -129,11 +151,12 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
 
 @cache
 def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
-                          has_boundary: bool, periodic: tuple = (), clamp: bool = True):
+                          has_boundary: bool, periodic: tuple = (), clamp: bool = True,
+                          relax: float = 1.0):
     """One relaxed Jacobi sweep: (A p)_i from the pressure accelerations ``acc_p`` of
     the current pressures ``p``; writes the updated pressure to ``p_new`` [Pa] and the
-    compression error of the current pressures, max(0, rho_adv + (A p) - rho0)/rho0,
-    to ``err`` [-] (only compression counts, so signed errors cannot cancel).
+    compression error of the current pressures, max(0, rho_adv + (A p) - rho0)/(rho0
+    relax), to ``err`` [-] (only compression counts, so signed errors cannot cancel).
     ``clamp=False``: pressures may be negative and the error is |rho_adv + (A p) - rho0|
     / rho0 (no free surface, where expansion is as wrong as compression)."""
     g = kernel_shape(kernel, dim, dtype).g
@@ -143,7 +166,8 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
     b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
     delta = t.delta
     wraps = bool(periodic)  # False: the bounded code, unchanged
-    (zero,) = typed(dtype, 0)
+    zero, inv_gamma = typed(dtype, 0, 1.0 / relax)
+    relaxed = relax != 1.0
 
     @physics
     def solve(i, prm, dt, omega, pos, rho, m, acc_p, rho_adv, aii, p, p_new, err, gf, gi,
@@ -191,6 +215,8 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
         rho0 = prm[P.RHO0]
         residual = rho0 - rho_adv[i] - ap
         e = -residual * prm[P.INV_RHO0]
+        if relaxed:
+            e = e * inv_gamma
         if not clamp:
             e = abs(e)
         elif e < zero:

@@ -1,6 +1,8 @@
 """Implicit incompressible SPH (Ihmsen et al. 2014; thesis 2.2.9, algorithm 4.5):
 relaxed Jacobi on the pressure Poisson equation, warm-started from the last step's
-pressure, iterated until the mean compression error is below ``max_error``.
+pressure, iterated until the mean compression error is below ``max_error``; the
+density-invariance part of the source relaxed as in Asai et al. 2012 and the walls'
+pressure mirrored hydrostatically (Band et al. 2018).
 
 The bodies and the equations are in ``sphnumba.loops.iisph``.
 """
@@ -17,21 +19,25 @@ from .incompressible import IncompressibleSolver
 class IISPH(IncompressibleSolver):
     """IISPH: options max_error (mean compression, default 0.1 %), max_iterations (100),
     min_iterations (2), omega (Jacobi relaxation; default 0.5 in 2D, 0.25 in 3D),
-    warm_start (factor on the last
-    step's pressure, 0.5 as in Ihmsen et al.)."""
+    warm_start (factor on the last step's pressure, 0.5 as in Ihmsen et al.),
+    relaxation (gamma in (0, 1]: the fraction of the present density deviation one step
+    removes, Asai et al. 2012; default 0.3; 1 is the classic IISPH source)."""
 
     name = "iisph"
     warm_pressure = True
     error_kind = "mean"
-    # plain mirroring: its derivative in p_i is exactly what a_ii assumes; the
-    # hydrostatic variant clamps p_b at free surfaces next to walls, where a_ii then
-    # overestimates the response and the Jacobi sweep became noisy (vmax 0.29 m/s in the
-    # 2D tank at rest against 0.06 m/s with plain mirroring)
-    wall_model = "mirror"
+    # hydrostatic mirroring (Band et al. 2018): with plain mirroring (p_b = p_i) the first
+    # fluid row must carry the missing rho g dx/2 itself, which read +1.3 % on the floor
+    # of the 2D tank and, with the unrelaxed source, its wall rows oscillated. Measured
+    # in the 2D tank at rest (H/dx = 40, 2 s, CPU, float64 and float32, dt 1.4 ms to
+    # the default): hydrostatic mirroring with relaxation 0.3 kept kinetic energy at
+    # 3e-4 J and the floor within 0.7 %; either change alone left 0.04-4 J and -33..+15 %
+    wall_model = "hydrostatic_mirror"
     # omega None: 0.5 in 2D (Ihmsen et al.), 0.25 in 3D, where h = 1.3 dx gives ~74
     # neighbours and the relaxed Jacobi sweep with 0.5 diverged in the first steps of the
     # 3D dam break (0.25 and 0.1 converged)
-    defaults = {**IncompressibleSolver.defaults, "omega": None, "warm_start": 0.5}
+    defaults = {**IncompressibleSolver.defaults, "omega": None, "warm_start": 0.5,
+                "relaxation": 0.3}
 
     @classmethod
     def validate_options(cls, options: dict) -> None:
@@ -45,6 +51,7 @@ class IISPH(IncompressibleSolver):
             raise ValueError(f"warm_start (factor on the last pressure) must lie in [0, 1], "
                              f"got {ws!r}")
 
+
     def __init__(self, sim, **options):
         super().__init__(sim, **options)
         if self.options["omega"] is None:
@@ -52,8 +59,11 @@ class IISPH(IncompressibleSolver):
         feat = self._features()
         key = (feat["dim"], feat["dtype"], feat["kernel"], feat["traversal"],
                feat["has_boundary"])
-        self.predict = sim.be.compile_body(make_iisph_predict_body(*key, **self.periodic_kw))
-        self.solve = sim.be.compile_body(make_iisph_solve_body(*key, **self.pressure_kw))
+        relax = float(self.options["relaxation"])
+        self.predict = sim.be.compile_body(
+            make_iisph_predict_body(*key, **self.periodic_kw, relax=relax))
+        self.solve = sim.be.compile_body(
+            make_iisph_solve_body(*key, **self.pressure_kw, relax=relax))
         self.add_scratch("rho_adv")
         self.add_scratch("aii")
         # a fluid without free surface (clamp off) fills a closed or periodic domain,
