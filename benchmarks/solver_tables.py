@@ -48,17 +48,21 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--stop-at", type=float, default=0.3)
     ap.add_argument("--sizes", type=float, nargs="+", default=[32768])
+    ap.add_argument("--solvers", nargs="+", default=["wcsph", "pcisph", "iisph"],
+                    help="our solvers to run")
+    ap.add_argument("--peer-methods", nargs="+", default=["pcisph", "iisph"],
+                    help="SPlisHSPlasH's methods to run")
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--out", default=None)
     a = ap.parse_args()
     rows = []
     for n in a.sizes:
-        for solver in ("wcsph", "pcisph", "iisph"):
+        for solver in a.solvers:
             opts = {}  # defaults: PCISPH 1 % max, IISPH 0.1 % mean compression
             rows.append(ours(solver, n, a.stop_at, **opts))
             print(json.dumps(rows[-1]), flush=True)
     if not a.no_peer:
-        for method in ("pcisph", "iisph"):
+        for method in a.peer_methods:
             p = peer_splishsplash(method, 2, a.stop_at)
             if p:
                 its = p.get("iterations_per_step") or {}
