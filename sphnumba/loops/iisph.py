@@ -22,8 +22,8 @@ drops the max(0, .) and counts expansion as error too.
 
 ``relax`` = gamma < 1 relaxes the density-invariance part of the source (Asai, Aly,
 Sonoda and Sakai 2012, "A stabilized incompressible SPH method by relaxing the density
-invariance condition", Journal of Applied Mathematics): the step removes the fraction gamma of the
-present density deviation instead of all of it,
+invariance condition", Journal of Applied Mathematics): the step removes the fraction
+gamma of the present density deviation instead of all of it,
 
     rho_adv,i = rho0 + gamma (rho_i - rho0) + dt sum_j m_j (v_adv,i - v_adv,j).gradW_ij
                 + dt sum_b psi_b v_adv,i.gradW_ib,
@@ -158,7 +158,7 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
     compression error of the current pressures, max(0, rho_adv + (A p) - rho0)/(rho0
     relax), to ``err`` [-] (only compression counts, so signed errors cannot cancel).
     ``clamp=False``: pressures may be negative and the error is |rho_adv + (A p) - rho0|
-    / rho0 (no free surface, where expansion is as wrong as compression)."""
+    / (rho0 relax) (no free surface, where expansion is as wrong as compression)."""
     g = kernel_shape(kernel, dim, dtype).g
     t = make_traversal(traversal, dim, dtype, periodic)
     tb = make_traversal("ranges", dim, dtype, periodic)

@@ -50,6 +50,12 @@ class IISPH(IncompressibleSolver):
         if not (isinstance(ws, (int, float)) and math.isfinite(ws) and 0 <= ws <= 1):
             raise ValueError(f"warm_start (factor on the last pressure) must lie in [0, 1], "
                              f"got {ws!r}")
+        g = options["relaxation"]
+        if not (isinstance(g, (int, float)) and not isinstance(g, bool) and math.isfinite(g)
+                and 0 < g <= 1):
+            raise ValueError(f"relaxation (fraction of the density deviation removed per "
+                             f"step) must lie in (0, 1], got {g!r}; 1 is the classic IISPH "
+                             "source, 0.3 the default")
 
 
     def __init__(self, sim, **options):

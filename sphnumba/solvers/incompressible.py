@@ -34,13 +34,6 @@ class IncompressibleSolver(Solver):
             v = options[k]
             if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 1:
                 raise ValueError(f"{k} must be an integer >= 1, got {v!r}")
-        if "relaxation" in options:
-            g = options["relaxation"]
-            if not (isinstance(g, (int, float)) and not isinstance(g, bool)
-                    and math.isfinite(g) and 0 < g <= 1):
-                raise ValueError(f"relaxation (fraction of the density deviation removed per "
-                                 f"step) must lie in (0, 1], got {g!r}; 1 is the classic "
-                                 "one-step correction")
         if options["min_iterations"] > options["max_iterations"]:
             raise ValueError(f"min_iterations ({options['min_iterations']}) exceeds "
                              f"max_iterations ({options['max_iterations']})")
