@@ -74,6 +74,31 @@ def _device_memory(be) -> int | None:
         return None
 
 
+def parse_solver_spec(spec: str) -> tuple[str, dict]:
+    """``"iisph:neighbour_list=false,omega=0.3"`` -> ("iisph", {"neighbour_list": False,
+    "omega": 0.3}): a solver name with options for the benchmark's command line (values
+    true/false, integers, floats, else strings)."""
+    name, _, rest = spec.partition(":")
+    options = {}
+    for item in filter(None, rest.split(",")):
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise ValueError(f"solver option {item!r} in {spec!r} is not key=value "
+                             "(e.g. iisph:neighbour_list=false)")
+        low = value.lower()
+        if low in ("true", "false"):
+            options[key] = low == "true"
+            continue
+        try:
+            options[key] = int(value)
+        except ValueError:
+            try:
+                options[key] = float(value)
+            except ValueError:
+                options[key] = value
+    return name, options
+
+
 def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str = "zsort",
               dtype=None, steps: int = 20, solver: str = "wcsph", h_factor: float | None = None,
               shuffle: bool = False, warmup: float = 0.0, **sim_kw) -> dict:
@@ -90,7 +115,10 @@ def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str 
                       **({} if h_factor is None else {"h_factor": h_factor}))
     mem0 = _device_memory(be)
     t0 = time.perf_counter()
-    sim = Simulation(scene, solver=solver, backend=backend, neighbours=neighbours, dtype=dtype,
+    name, options = parse_solver_spec(solver)
+    if options:
+        sim_kw = {**sim_kw, "solver_options": {**sim_kw.get("solver_options", {}), **options}}
+    sim = Simulation(scene, solver=name, backend=backend, neighbours=neighbours, dtype=dtype,
                      **sim_kw)
     be.synchronize()
     setup = time.perf_counter() - t0
@@ -194,7 +222,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--case", default="dam-break-3d")
     p.add_argument("--sizes", type=float, nargs="+", default=[3.2e4])
     p.add_argument("--backend", nargs="+", default=["cpu"])
-    p.add_argument("--solver", nargs="+", default=["wcsph"])
+    p.add_argument("--solver", nargs="+", default=["wcsph"],
+                   help="solvers, each NAME or NAME:KEY=VALUE,... (its options)")
     p.add_argument("--warmup", type=float, default=0.0,
                    help="simulated seconds to run before timing (default 0)")
     p.add_argument("--neighbours", nargs="+", default=["zsort"])

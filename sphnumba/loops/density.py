@@ -15,7 +15,7 @@ from .._jit import physics, typed
 from ..physics import params as P
 from ..physics.eos import make_tait
 from ..physics.kernels import kernel_shape
-from .traversal import make_traversal
+from .traversal import make_traversal, wall_traversal
 
 
 @cache
@@ -33,9 +33,10 @@ def make_density_body(
     """
     f = kernel_shape(kernel, dim, dtype).f
     t = make_traversal(traversal, dim, dtype, periodic)
-    tb = make_traversal("ranges", dim, dtype, periodic)
-    load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
-    b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    tb = make_traversal(wall_traversal(traversal), dim, dtype, periodic)
+    load, cell_of, ncells, _, _, more, advance = t.unpack()
+    b_ncells, _, _, b_more, b_advance = tb.unpack()[2:]
+    first, who, b_first, b_who = t.first, t.who, tb.first, tb.who
     delta = t.delta
     wraps = bool(periodic)  # False: the bounded code, unchanged
     tait = make_tait(dtype, clamp_negative)
@@ -50,9 +51,9 @@ def make_density_body(
         num = zero
         den = zero
         for k in range(ncells):
-            r = cell_rank_at(k, cx, cy, cz, gi, rank)
-            j, stop = span(ca, cb, r)
-            while more(j, stop):
+            q, stop = first(i, k, cx, cy, cz, gi, rank, ca, cb)
+            while more(q, stop):
+                j = who(cb, i, q)
                 xj, yj, zj = load(pos, j)
                 dx = xi - xj
                 dy = yi - yj
@@ -65,12 +66,12 @@ def make_density_body(
                     num += w
                     if normalise:
                         den += w / rho_in[j]
-                j = advance(cb, j)
+                q = advance(cb, q)
         if has_boundary:
             for k in range(b_ncells):
-                r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
-                j, stop = b_span(bca, bcb, r)
-                while b_more(j, stop):
+                q, stop = b_first(i, k, cx, cy, cz, gi, rank, bca, bcb)
+                while b_more(q, stop):
+                    j = b_who(bcb, i, q)
                     xj, yj, zj = load(bpos, j)
                     dx = xi - xj
                     dy = yi - yj
@@ -83,7 +84,7 @@ def make_density_body(
                         num += w
                         if normalise:
                             den += w * prm[P.INV_RHO0]
-                    j = b_advance(bcb, j)
+                    q = b_advance(bcb, q)
         rho = num * prm[P.W_NORM]
         if normalise:
             rho = num / den

@@ -27,7 +27,7 @@ from ..physics import params as P
 from ..physics.kernels import kernel_shape
 from ..physics.terms import make_terms
 from ..physics.vortex import make_vortex
-from .traversal import make_traversal
+from .traversal import make_traversal, wall_traversal
 
 
 @cache
@@ -40,9 +40,10 @@ def make_forces_body(
     ``periodic``: the axes that wrap around (``sphnumba.loops.traversal``)."""
     g = kernel_shape(kernel, dim, dtype).g
     t = make_traversal(traversal, dim, dtype, periodic)
-    tb = make_traversal("ranges", dim, dtype, periodic)
-    load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
-    b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    tb = make_traversal(wall_traversal(traversal), dim, dtype, periodic)
+    load, cell_of, ncells, _, _, more, advance = t.unpack()
+    b_ncells, _, _, b_more, b_advance = tb.unpack()[2:]
+    first, who, b_first, b_who = t.first, t.who, tb.first, tb.who
     delta = t.delta
     wraps = bool(periodic)  # False: the bounded code, unchanged
     terms = make_terms(dtype)
@@ -88,9 +89,9 @@ def make_forces_body(
             ay += vy
             az += vz
         for k in range(ncells):
-            r = cell_rank_at(k, cx, cy, cz, gi, rank)
-            j, stop = span(ca, cb, r)
-            while more(j, stop):
+            q, stop = first(i, k, cx, cy, cz, gi, rank, ca, cb)
+            while more(q, stop):
+                j = who(cb, i, q)
                 xj, yj, zj = load(pos, j)
                 dx = xi - xj
                 dy = yi - yj
@@ -121,12 +122,12 @@ def make_forces_body(
                     ax += coef * gw * dx
                     ay += coef * gw * dy
                     az += coef * gw * dz
-                j = advance(cb, j)
+                q = advance(cb, q)
         if has_boundary:
             for k in range(b_ncells):
-                r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
-                j, stop = b_span(bca, bcb, r)
-                while b_more(j, stop):
+                q, stop = b_first(i, k, cx, cy, cz, gi, rank, bca, bcb)
+                while b_more(q, stop):
+                    j = b_who(bcb, i, q)
                     xj, yj, zj = load(bpos, j)
                     dx = xi - xj
                     dy = yi - yj
@@ -151,7 +152,7 @@ def make_forces_body(
                         ax += coef * gw * dx
                         ay += coef * gw * dy
                         az += coef * gw * dz
-                    j = b_advance(bcb, j)
+                    q = b_advance(bcb, q)
         acc[0, i] = ax
         acc[1, i] = ay
         if three_d:

@@ -51,7 +51,7 @@ from functools import cache
 from .._jit import physics, typed
 from ..physics import params as P
 from ..physics.kernels import kernel_shape
-from .traversal import make_traversal
+from .traversal import make_traversal, wall_traversal
 
 
 @cache
@@ -63,9 +63,10 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
     (Ihmsen et al. 2014 use 0.5)."""
     g = kernel_shape(kernel, dim, dtype).g
     t = make_traversal(traversal, dim, dtype, periodic)
-    tb = make_traversal("ranges", dim, dtype, periodic)
-    load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
-    b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    tb = make_traversal(wall_traversal(traversal), dim, dtype, periodic)
+    load, cell_of, ncells, _, _, more, advance = t.unpack()
+    b_ncells, _, _, b_more, b_advance = tb.unpack()[2:]
+    first, who, b_first, b_who = t.first, t.who, tb.first, tb.who
     delta = t.delta
     wraps = bool(periodic)  # False: the bounded code, unchanged
     zero, one, two = typed(dtype, 0, 1, 2)
@@ -91,9 +92,9 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
         gfz = zero
         sg2 = zero
         for k in range(ncells):
-            r = cell_rank_at(k, cx, cy, cz, gi, rank)
-            j, stop = span(ca, cb, r)
-            while more(j, stop):
+            q, stop = first(i, k, cx, cy, cz, gi, rank, ca, cb)
+            while more(q, stop):
+                j = who(cb, i, q)
                 xj, yj, zj = load(pos, j)
                 dx = xi - xj
                 dy = yi - yj
@@ -111,15 +112,15 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
                     gfy += gw * dy
                     gfz += gw * dz
                     sg2 += gw * gw * r2 / m[j]
-                j = advance(cb, j)
+                q = advance(cb, q)
         gbx = zero
         gby = zero
         gbz = zero
         if has_boundary:
             for k in range(b_ncells):
-                r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
-                j, stop = b_span(bca, bcb, r)
-                while b_more(j, stop):
+                q, stop = b_first(i, k, cx, cy, cz, gi, rank, bca, bcb)
+                while b_more(q, stop):
+                    j = b_who(bcb, i, q)
                     xj, yj, zj = load(bpos, j)
                     dx = xi - xj
                     dy = yi - yj
@@ -133,7 +134,7 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
                         gbx += gw * dx
                         gby += gw * dy
                         gbz += gw * dz
-                    j = b_advance(bcb, j)
+                    q = b_advance(bcb, q)
         rho_i = rho[i]
         inv_r2 = one / (rho_i * rho_i)
         d_dot = -((gfx + two * gbx) * (gfx + gbx) + (gfy + two * gby) * (gfy + gby)
@@ -161,9 +162,10 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
     / (rho0 relax) (no free surface, where expansion is as wrong as compression)."""
     g = kernel_shape(kernel, dim, dtype).g
     t = make_traversal(traversal, dim, dtype, periodic)
-    tb = make_traversal("ranges", dim, dtype, periodic)
-    load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
-    b_ncells, b_cell_rank_at, b_span, b_more, b_advance = tb.unpack()[2:]
+    tb = make_traversal(wall_traversal(traversal), dim, dtype, periodic)
+    load, cell_of, ncells, _, _, more, advance = t.unpack()
+    b_ncells, _, _, b_more, b_advance = tb.unpack()[2:]
+    first, who, b_first, b_who = t.first, t.who, tb.first, tb.who
     delta = t.delta
     wraps = bool(periodic)  # False: the bounded code, unchanged
     zero, inv_gamma = typed(dtype, 0, 1.0 / relax)
@@ -180,9 +182,9 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
         gnorm = prm[P.G_NORM]
         s = zero
         for k in range(ncells):
-            r = cell_rank_at(k, cx, cy, cz, gi, rank)
-            j, stop = span(ca, cb, r)
-            while more(j, stop):
+            q, stop = first(i, k, cx, cy, cz, gi, rank, ca, cb)
+            while more(q, stop):
+                j = who(cb, i, q)
                 xj, yj, zj = load(pos, j)
                 dx = xi - xj
                 dy = yi - yj
@@ -194,12 +196,12 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
                     gw = m[j] * gnorm * g(math.sqrt(r2) * inv_h)
                     aj, bj, cj = load(acc_p, j)
                     s += gw * ((ai - aj) * dx + (bi - bj) * dy + (ci - cj) * dz)
-                j = advance(cb, j)
+                q = advance(cb, q)
         if has_boundary:
             for k in range(b_ncells):
-                r = b_cell_rank_at(k, cx, cy, cz, gi, rank)
-                j, stop = b_span(bca, bcb, r)
-                while b_more(j, stop):
+                q, stop = b_first(i, k, cx, cy, cz, gi, rank, bca, bcb)
+                while b_more(q, stop):
+                    j = b_who(bcb, i, q)
                     xj, yj, zj = load(bpos, j)
                     dx = xi - xj
                     dy = yi - yj
@@ -210,7 +212,7 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
                     if r2 < s2:
                         gw = bpsi[j] * gnorm * g(math.sqrt(r2) * inv_h)
                         s += gw * (ai * dx + bi * dy + ci * dz)
-                    j = b_advance(bcb, j)
+                    q = b_advance(bcb, q)
         ap = dt * dt * s
         rho0 = prm[P.RHO0]
         residual = rho0 - rho_adv[i] - ap

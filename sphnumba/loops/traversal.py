@@ -1,19 +1,26 @@
 """How a body walks the particles near particle i.
 
-Three kinds share one interface, so every body is written once:
+Five kinds share one interface, so every body is written once:
 
 - ``ranges``: particles sorted by cell; cell r holds ``start[r] .. start[r]+count[r]``
   (``ca`` = start, ``cb`` = count); the Z-sort path on both backends.
 - ``linked``: ``ca`` = head of each cell's list, ``cb`` = next particle (-1 ends);
   the thesis's pointer method.
 - ``brute``: one pseudo-cell holding all particles (``ca = [0]``, ``cb = [n]``).
+- ``list`` and ``list_t``: a neighbour list built once from one of the above
+  (``sphnumba.loops.neighbour_list``): ``ca[i]`` = the number of neighbours of i,
+  ``cb[i, q]`` (``list``, a row per particle: the CPU layout) or ``cb[q, i]``
+  (``list_t``, a column per particle, so that neighbouring GPU threads read neighbouring
+  words) = its q-th neighbour. An iterative pressure solver walks the same
+  neighbourhood many times a step; the list visits the ~70 particles of the support
+  (3D, h = 1.3 dx) instead of the ~370 candidates of 27 cells.
 
 The loop in a body reads::
 
     for k in range(ncells):
-        r = cell_rank_at(k, cx, cy, cz, gi, rank)
-        j, stop = span(ca, cb, r)
-        while more(j, stop):
+        q, stop = first(i, k, cx, cy, cz, gi, rank, ca, cb)
+        while more(q, stop):
+            j = who(cb, i, q)
             xj, yj, zj = load(pos, j)
             dx = xi - xj
             dy = yi - yj
@@ -21,7 +28,10 @@ The loop in a body reads::
             if wraps:  # = bool(periodic), a compile-time constant
                 dx, dy, dz = delta(dx, dy, dz, gf)
             ...
-            j = advance(cb, j)
+            q = advance(cb, q)
+
+(``first`` = ``span(ca, cb, cell_rank_at(k, ...))`` and ``who`` the identity for the
+cell kinds; older bodies spell those two out and walk cells only.)
 
 Periodic axes (``periodic``, a sorted tuple of axis numbers, 0 = x) are compiled in:
 ``cell_of`` and ``cell_rank_at`` wrap cell coordinates around those axes instead of
@@ -43,7 +53,9 @@ from functools import cache
 
 from .._jit import physics, typed
 
-KINDS = ("ranges", "linked", "brute")
+KINDS = ("ranges", "linked", "brute", "list", "list_t")
+#: the kinds that walk a prebuilt neighbour list instead of cells
+LIST_KINDS = ("list", "list_t")
 
 
 @physics
@@ -72,6 +84,8 @@ class Traversal:
     advance: object
     delta: object = None
     periodic: tuple[int, ...] = ()
+    first: object = None
+    who: object = None
 
     def unpack(self) -> tuple:
         """(load, cell_of, ncells, cell_rank_at, span, more, advance): numba closures can
@@ -170,7 +184,7 @@ def make_traversal(kind: str, dim: int, dtype: type, periodic: tuple[int, ...] =
                     image(dy, gf[GF_PERIOD + 1], gf[GF_HALF_PERIOD + 1], py),
                     image(dz, gf[GF_PERIOD + 2], gf[GF_HALF_PERIOD + 2], pz))
 
-    if kind == "brute":
+    if kind == "brute" or kind in LIST_KINDS:
         ncells = 1
 
         @physics
@@ -256,5 +270,39 @@ def make_traversal(kind: str, dim: int, dtype: type, periodic: tuple[int, ...] =
         def advance(cb, j):
             return j + 1
 
+    if kind in LIST_KINDS:
+        rows = kind == "list"
+
+        @physics
+        def first(i, k, cx, cy, cz, gi, rank, ca, cb):
+            """Slots 0 .. ca[i] of particle i's list."""
+            return 0, ca[i]
+
+        @physics
+        def who(cb, i, q):
+            """The particle in slot q of particle i's list."""
+            if rows:
+                return cb[i, q]
+            return cb[q, i]
+
+    else:
+
+        @physics
+        def first(i, k, cx, cy, cz, gi, rank, ca, cb):
+            """The k-th cell of the block around (cx, cy, cz), as a walk."""
+            return span(ca, cb, cell_rank_at(k, cx, cy, cz, gi, rank))
+
+        @physics
+        def who(cb, i, q):
+            """The walk visits particles themselves."""
+            return q
+
     return Traversal(kind, dim, ncells, load, cell_of, cell_rank_at, span, more, advance,
-                     delta, tuple(periodic))
+                     delta, tuple(periodic), first, who)
+
+
+def wall_traversal(kind: str) -> str:
+    """The traversal of the boundary particles for a body whose fluid walk is ``kind``:
+    the boundary's own neighbour list with a list kind, else its cell ranges (boundary
+    particles are always sorted by cell)."""
+    return kind if kind in LIST_KINDS else "ranges"

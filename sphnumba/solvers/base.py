@@ -44,6 +44,13 @@ class Solver:
         self.validate_options(self.options)
         self.sim = sim
         self._scratch: dict[str, tuple[bool, object]] = {}
+        #: per-step neighbour lists that the solver's own bodies walk (a solver with the
+        #: option ``neighbour_list`` on), or None: they walk the grid's cells
+        self.lists = None
+        if self.options.get("neighbour_list"):
+            from ..neighbours.lists import NeighbourLists
+
+            self.lists = NeighbourLists(sim)
 
     @classmethod
     def validate_options(cls, options: dict) -> None:
@@ -62,10 +69,11 @@ class Solver:
         setattr(self, name, arr)
         return arr
 
-    def resize(self, capacity: int) -> None:
+    def _resize_scratch(self, capacity: int) -> None:
         """The fluid now holds up to ``capacity`` particles: reallocate the scratch arrays
-        (``add_scratch``) at that size. A solver keeping other per-particle arrays extends
-        this (fields registered on the fluid grow with it)."""
+        (``add_scratch``) at that size (``resize`` does this and more; a solver keeping
+        other per-particle arrays extends ``resize``; fields registered on the fluid grow
+        with it)."""
         s = self.sim
         for name, (vector, dtype) in self._scratch.items():
             shape = (s.dim, capacity) if vector else (capacity,)
@@ -83,6 +91,29 @@ class Solver:
     def boundary_args(self) -> tuple:
         """(bpos, bpsi, bca, bcb): the boundary particles with their masses [kg]."""
         return self.sim.wall_args
+
+    @property
+    def walk(self) -> str:
+        """The traversal of the solver's own bodies: the neighbour lists' layout, or the
+        grid's cell traversal (what ``_features`` names, and other modules' bodies use)."""
+        return self.sim.neigh.kind if self.lists is None else self.lists.layout
+
+    @property
+    def walk_grid_args(self) -> tuple:
+        """The grid arguments of the solver's own bodies (``grid_args``, or the lists')."""
+        return self.grid_args if self.lists is None else self.lists.grid_args
+
+    @property
+    def walk_boundary_args(self) -> tuple:
+        """The boundary arguments of the solver's own bodies (``boundary_args``, or the
+        boundary lists')."""
+        return self.boundary_args if self.lists is None else self.lists.boundary_args
+
+    def resize(self, capacity: int) -> None:
+        """Scratch arrays and neighbour lists at the new capacity."""
+        self._resize_scratch(capacity)
+        if self.lists is not None:
+            self.lists.resize(capacity)
 
     # -- compiled pieces ------------------------------------------------------------
     def _features(self) -> dict:
@@ -102,7 +133,7 @@ class Solver:
         """Density (summation or its Shepard normalisation), then (``eos``) the Tait
         pressure."""
         f = self._features()
-        body = make_density_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
+        body = make_density_body(f["dim"], f["dtype"], f["kernel"], self.walk,
                                  f["has_boundary"], normalise, self.sim.clamp_negative_pressure,
                                  eos, **self.periodic_kw)
         return self.sim.be.compile_body(body)
@@ -111,7 +142,7 @@ class Solver:
         """Gravity, viscosity and (if ``pressure``) the pressure force."""
         s, f = self.sim, self._features()
         fl = s.scene.fluid
-        body = make_forces_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
+        body = make_forces_body(f["dim"], f["dtype"], f["kernel"], self.walk,
                                 f["has_boundary"], pressure, fl.alpha > 0, fl.nu > 0,
                                 f["has_boundary"] and fl.wall_alpha_value > 0, walls,
                                 vortex=s.scene.vortex is not None, **self.periodic_kw)
@@ -123,16 +154,21 @@ class Solver:
         "hydrostatic_mirror": p_b = p_i - rho_i g.(x_i - x_b)): what PCISPH and IISPH
         iterate on."""
         f = self._features()
-        body = make_forces_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
+        body = make_forces_body(f["dim"], f["dtype"], f["kernel"], self.walk,
                                 f["has_boundary"], True, False, False, False,
                                 self.wall_model, gravity=False, **self.periodic_kw)
         return self.sim.be.compile_body(body)
 
     def density_pass(self, eos: bool = True) -> None:
-        """Run the compiled density bodies (``self.density``, ``self.normalise``)."""
+        """Run the compiled density bodies (``self.density``, ``self.normalise``); with
+        neighbour lists, first build them for the current positions (the density is the
+        first walk of every evaluation, so the lists the later bodies walk are current)."""
         s = self.sim
         f = s.fluid
-        grid, walls = self.grid_args, self.boundary_args
+        if self.lists is not None:
+            self.lists.update()
+            s._mark("neighbour lists")
+        grid, walls = self.walk_grid_args, self.walk_boundary_args
         if self.normalise is None:
             self.density(f.n, s.prm, f["pos"], f["m"], f["rho"], f["rho"], f["p"], *grid,
                          *walls)

@@ -21,7 +21,10 @@ class IISPH(IncompressibleSolver):
     min_iterations (2), omega (Jacobi relaxation; default 0.5 in 2D, 0.25 in 3D),
     warm_start (factor on the last step's pressure, 0.5 as in Ihmsen et al.),
     relaxation (gamma in (0, 1]: the fraction of the present density deviation one step
-    removes, Asai et al. 2012; default 0.3; 1 is the classic IISPH source)."""
+    removes, Asai et al. 2012; default 0.3; 1 is the classic IISPH source),
+    neighbour_list (True: the solver's bodies walk neighbour lists built once a step, the
+    same sums in the same order as the cells, ~5 times fewer candidates in 3D; False:
+    they walk the cells)."""
 
     name = "iisph"
     warm_pressure = True
@@ -37,7 +40,7 @@ class IISPH(IncompressibleSolver):
     # neighbours and the relaxed Jacobi sweep with 0.5 diverged in the first steps of the
     # 3D dam break (0.25 and 0.1 converged)
     defaults = {**IncompressibleSolver.defaults, "omega": None, "warm_start": 0.5,
-                "relaxation": 0.3}
+                "relaxation": 0.3, "neighbour_list": True}
 
     @classmethod
     def validate_options(cls, options: dict) -> None:
@@ -56,15 +59,16 @@ class IISPH(IncompressibleSolver):
             raise ValueError(f"relaxation (fraction of the density deviation removed per "
                              f"step) must lie in (0, 1], got {g!r}; 1 is the classic IISPH "
                              "source, 0.3 the default")
-
+        if not isinstance(options["neighbour_list"], bool):
+            raise ValueError(f"neighbour_list must be True or False, got "
+                             f"{options['neighbour_list']!r}")
 
     def __init__(self, sim, **options):
         super().__init__(sim, **options)
         if self.options["omega"] is None:
             self.options["omega"] = 0.5 if sim.dim == 2 else 0.25
         feat = self._features()
-        key = (feat["dim"], feat["dtype"], feat["kernel"], feat["traversal"],
-               feat["has_boundary"])
+        key = (feat["dim"], feat["dtype"], feat["kernel"], self.walk, feat["has_boundary"])
         relax = float(self.options["relaxation"])
         self.predict = sim.be.compile_body(
             make_iisph_predict_body(*key, **self.periodic_kw, relax=relax))
@@ -84,7 +88,7 @@ class IISPH(IncompressibleSolver):
         s = self.sim
         f = s.fluid
         o = self.options
-        grid, walls = self.grid_args, self.boundary_args
+        grid, walls = self.walk_grid_args, self.walk_boundary_args
         omega = s.dtype(o["omega"])
         self.predict(f.n, s.prm, dt, s.dtype(o["warm_start"]), f["pos"], f["vel"], f["acc"],
                      f["rho"], f["m"], f["p"], self.rho_adv, self.aii, *grid, *walls)

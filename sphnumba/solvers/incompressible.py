@@ -81,7 +81,7 @@ class IncompressibleSolver(Solver):
         s = self.sim
         f = s.fluid
         self.pressure_acc(f.n, s.prm, f["pos"], f["vel"], f["rho"], f["p"], f["m"], self.acc_p,
-                          *self.grid_args, *self.boundary_args, s.walls["pr2"])
+                          *self.walk_grid_args, *self.walk_boundary_args, s.walls["pr2"])
 
     def swap_pressure(self) -> None:
         """Make ``p_new`` the pressure (and the old pressure the next scratch buffer)."""
@@ -106,7 +106,7 @@ class IncompressibleSolver(Solver):
         self.density_pass(eos=False)
         s._mark("density")
         self.nonpressure(f.n, s.prm, f["pos"], f["vel"], f["rho"], f["p"], f["m"], f["acc"],
-                         *self.grid_args, *self.boundary_args, s.walls["pr2"])
+                         *self.walk_grid_args, *self.walk_boundary_args, s.walls["pr2"])
         s._mark("forces")
         it, mean, top = self.solve_pressure(s.dtype(dt))
         s._mark("pressure")
