@@ -3,7 +3,14 @@ algorithm 4.4): predict positions, correct the pressure by delta times the predi
 density error, until the maximum compression error is below ``max_error``.
 
 delta comes from a prototype particle with a full neighbourhood on the initial
-lattice (their eq. 8): delta = rho0^2 / (2 dt^2 m^2 (|sum grad W|^2 + sum |grad W|^2)).
+lattice (their eq. 8): delta = rho0^2 / (2 dt^2 m^2 (|sum grad W|^2 + sum |grad W|^2)),
+bounded so that the linearised correction damps every pressure mode of that lattice
+(``worst_mode_ratio``): delta = rho0^2 / (dt^2 m^2 max(2 S, (2/3) R S)) with
+S = sum |grad W|^2 and R the worst mode's response over S. In 2D with the cubic spline
+at h = 1.3 dx (R = 2.88) this is their delta unchanged; in 3D (R = 4.91) their delta
+amplifies the mode k dx = (0.79, 0.79, 0.79) by -1.45 per iteration, which made the
+iteration diverge in the first step of a block at rest (thesis scene 3), and the bound
+gives 1.64 x smaller delta.
 """
 
 from __future__ import annotations
@@ -23,16 +30,57 @@ def prototype_stiffness(kernel: str, dim: int, h_over_dx: float, dx: float,
                         g_norm: float) -> float:
     """|sum_j grad W_ij|^2 + sum_j |grad W_ij|^2 [1/m^(2d+2)] for a particle with a full
     cubic-lattice neighbourhood of spacing ``dx`` [m] (``g_norm``: grad W = g_norm g(q) r)."""
+    grad = g_norm * dx * _lattice_gradients(kernel, dim, h_over_dx)[1]
+    s = grad.sum(axis=1)
+    return float(s @ s + np.sum(grad * grad))
+
+
+def _lattice_gradients(kernel: str, dim: int, h_over_dx: float) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets (dim, n) [dx] of a lattice particle's neighbours and g(q) r there (grad W
+    up to the factor g_norm dx)."""
     shape = kernel_shape(kernel, dim, np.float64)
     reach = int(math.ceil(shape.support * h_over_dx)) + 1
     r = np.arange(-reach, reach + 1, dtype=float)
-    pts = np.stack([g.ravel() for g in np.meshgrid(*([r] * dim), indexing="ij")]) * dx
+    pts = np.stack([g.ravel() for g in np.meshgrid(*([r] * dim), indexing="ij")])
     dist = np.sqrt(np.sum(pts**2, axis=0))
-    keep = (dist > 0) & (dist < shape.support * h_over_dx * dx)
-    pts, q = pts[:, keep], dist[keep] / (h_over_dx * dx)
-    grad = g_norm * np.array([shape.g(v) for v in q]) * pts
-    s = grad.sum(axis=1)
-    return float(s @ s + np.sum(grad * grad))
+    keep = (dist > 0) & (dist < shape.support * h_over_dx)
+    pts = pts[:, keep]
+    return pts, np.array([shape.g(v) for v in dist[keep] / h_over_dx]) * pts
+
+
+def worst_mode_ratio(kernel: str, dim: int, h_over_dx: float) -> float:
+    """max_k |sum_j gradW_ij sin(k.r_ij)|^2 / sum_j |gradW_ij|^2 [-] on the full lattice.
+
+    The linearised PCISPH correction of a pressure mode p_i = cos(k.x_i) on the lattice
+    multiplies it by 1 - delta dt^2 m^2 |g(k)|^2 / rho0^2, g(k) = sum_j gradW_ij
+    sin(k.r_ij) (the density response of the symmetric pressure force; Solenthaler &
+    Pajarola 2009, eqs. 5-7, with the pressure a plane wave instead of uniform). With their
+    delta (eq. 8) that is 1 - |g(k)|^2 / (2 sum_j |gradW_ij|^2): a ratio above 4 makes
+    the iteration diverge. Cubic spline, h = 1.3 dx: 2.88 in 2D, 4.91 in 3D (at
+    k dx = (0.79, 0.79, 0.79)). Found on a grid over the quarter/octant of wave vectors,
+    then refined around the best."""
+    pts, grad = _lattice_gradients(kernel, dim, h_over_dx)
+    s2 = float(np.sum(grad * grad))
+
+    def best(axes):
+        k = np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")])
+        gk = grad @ np.sin(pts.T @ k)  # (dim, n_k)
+        v = np.sum(gk * gk, axis=0)
+        i = int(np.argmax(v))
+        return float(v[i]), k[:, i]
+
+    n = 33 if dim == 3 else 129
+    step = math.pi / (n - 1)
+    v, k = best([np.linspace(0.0, math.pi, n)] * dim)
+    for _ in range(3):
+        v, k = best([np.linspace(c - step, c + step, 9) for c in k])
+        step /= 4
+    return v / s2
+
+
+#: delta is at most 1 / (MODE_DAMPING x the worst mode's response): the worst mode is
+#: multiplied by 1 - 1/MODE_DAMPING = -0.5 per iteration (S&P's delta gives -0.44 in 2D)
+MODE_DAMPING = 2.0 / 3.0
 
 
 class PCISPH(IncompressibleSolver):
@@ -61,7 +109,10 @@ class PCISPH(IncompressibleSolver):
         sc = sim.scene
         k = prototype_stiffness(sc.kernel, dim, sc.h_factor, sc.dx, sim.prm_host[P.G_NORM])
         m = sc.fluid.rho0 * sc.dx**dim
-        self.delta_dt2 = sc.fluid.rho0**2 / (2.0 * m * m * k)  # delta * dt^2 [Pa s^2 m^d/kg]
+        # delta * dt^2 [Pa s^2 m^d/kg]: S&P's eq. 8 (2 k) unless a pressure mode of the
+        # lattice would be amplified by more than 1/2 per iteration (see worst_mode_ratio)
+        stiff = max(2.0 * k, MODE_DAMPING * worst_mode_ratio(sc.kernel, dim, sc.h_factor) * k)
+        self.delta_dt2 = sc.fluid.rho0**2 / (m * m * stiff)
 
     def solve_pressure(self, dt) -> tuple[int, float, float]:
         """Predict-correct until the max compression error <= max_error."""
