@@ -6,7 +6,8 @@ x*_i = x_i + dt (v_i + dt (a_adv,i + a_p,i)) (their eq. 3 with symplectic Euler)
 the density at x* over the neighbours found at x (fluid and static boundary), and
 corrects the pressure by p_i += delta (rho*_i - rho0) (their eq. 8), clamped at zero
 for the free surface. delta is precomputed on a prototype particle with a full
-neighbourhood (see ``sphnumba.solvers.pcisph``).
+neighbourhood, bounded so that no pressure mode of its lattice grows (the 3D case; see
+``sphnumba.solvers.pcisph``).
 
 Signatures::
 
