@@ -42,36 +42,26 @@ Usage::
     python benchmarks/peers/pysph_dambreak.py --case dam_break_2d --tf 0.8 --threads 1
 
 PySPH lives in its own virtual environment (our Python need not have it); the ``pysph``
-executable is ``--pysph``, else ``pysph`` on PATH, else ``/work/pysph-venv/bin/pysph``. The
-last line on stdout is one JSON object with the results; what PySPH prints goes to stderr
-(with ``--quiet``: nowhere).
+executable is ``--pysph``, else ``$SPHNUMBA_PYSPH``, else ``pysph`` on PATH, else
+``/work/pysph-venv/bin/pysph``. The last line on stdout is one JSON object with the results;
+what PySPH prints goes to stderr (with ``--quiet``: nowhere). Running PySPH and reading its
+log and profile is ``sphnumba.validation.peers.pysph_tools`` (shared with ``sphnumba
+validate --peers``).
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import datetime as dt
 import json
 import os
-import re
-import resource
-import shutil
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
+from sphnumba.validation.peers import pysph_tools as tools
+from sphnumba.validation.peers.base import PeerError
+
 DEFAULT_VENV_EXE = "/work/pysph-venv/bin/pysph"
-INSTALL_HINT = (
-    "install it in a virtual environment of its own (builds from source, about 3 minutes):\n"
-    "    python3 -m venv /work/pysph-venv && . /work/pysph-venv/bin/activate\n"
-    "    pip install pysph h5py scipy matplotlib pyvisfile\n"
-    "then pass --pysph /work/pysph-venv/bin/pysph (or put it on PATH)"
-)
-# PySPH's log format: LEVEL|asctime|logger|message, continuation lines as they are.
-LOG_LINE = re.compile(r"^([A-Z]+)\|(\d{4}-\d\d-\d\d [0-9:]+,\d+)\|([^|]*)\|(.*)$")
 
 
 def fail(message: str, code: int = 2) -> None:
@@ -112,35 +102,16 @@ def parse_args(argv: list[str] | None = None) -> tuple[argparse.Namespace, list[
 
 
 def find_pysph(option: str | None) -> str:
-    if option is not None:
-        exe = shutil.which(option) or (option if os.path.isfile(option) else None)
-        if exe is None or not os.access(exe, os.X_OK):
-            fail(f"PySPH executable {option!r} not found; " + INSTALL_HINT)
-        return exe
-    exe = shutil.which("pysph")
+    try:
+        exe = tools.find_pysph(option)
+    except PeerError as e:
+        fail(str(e))
     if exe is None and os.access(DEFAULT_VENV_EXE, os.X_OK):
         exe = DEFAULT_VENV_EXE
     if exe is None:
-        fail(f"PySPH not found (no `pysph` on PATH, no {DEFAULT_VENV_EXE}); " + INSTALL_HINT)
+        fail(f"PySPH not found (no `pysph` on PATH, no {DEFAULT_VENV_EXE}); "
+             + tools.INSTALL_HINT)
     return exe
-
-
-def pysph_version(exe: str) -> str | None:
-    """PySPH's version, asked of the interpreter named on the executable's ``#!`` line."""
-    try:
-        with open(exe, "rb") as f:
-            first = f.readline().decode(errors="replace").strip()
-    except OSError:
-        return None
-    if not first.startswith("#!"):
-        return None
-    interp = first[2:].split()
-    try:
-        done = subprocess.run([*interp, "-c", "import pysph; print(pysph.__version__)"],
-                              capture_output=True, text=True, timeout=60)
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-    return (done.stdout.strip() or None) if done.returncode == 0 else None
 
 
 def pysph_command(exe: str, args: argparse.Namespace, extra: list[str], out_dir: Path,
@@ -155,109 +126,24 @@ def pysph_command(exe: str, args: argparse.Namespace, extra: list[str], out_dir:
 
 def run_pysph(cmd: list[str], threads: int, quiet: bool, what: str) -> tuple[float, float]:
     """Runs PySPH; its output goes to stderr (or nowhere). Returns wall and CPU seconds."""
-    env = dict(os.environ, OMP_NUM_THREADS=str(threads))
-    sink = subprocess.DEVNULL if quiet else sys.stderr
     sys.stderr.flush()
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.perf_counter()
-    done = subprocess.run(cmd, env=env, stdout=sink, stderr=sink)
-    elapsed = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    if done.returncode != 0:
-        how = (f"signal {-done.returncode}" if done.returncode < 0
-               else f"exit status {done.returncode}")
-        fail(f"{what} failed ({how}): {' '.join(cmd)}", code=3)
+    elapsed, cpu, code = tools.run_pysph(cmd, threads, stdout=None if quiet else sys.stderr)
+    if code != 0:
+        fail(f"{what} failed ({tools.exit_text(code)}): {' '.join(cmd)}", code=3)
     return elapsed, cpu
 
 
-def read_log(out_dir: Path) -> list[tuple[str, dt.datetime, str]]:
-    """The log's records as (level, time stamp, message; continuation lines joined)."""
-    logs = sorted(out_dir.glob("*.log"))
-    if not logs:
-        fail(f"PySPH wrote no log in {out_dir}", code=3)
-    records: list[tuple[str, dt.datetime, str]] = []
-    for line in logs[0].read_text(errors="replace").splitlines():
-        m = LOG_LINE.match(line)
-        if m:
-            stamp = dt.datetime.strptime(m.group(2), "%Y-%m-%d %H:%M:%S,%f")
-            records.append((m.group(1), stamp, m.group(4)))
-        elif records:
-            level, stamp, msg = records[-1]
-            records[-1] = (level, stamp, msg + "\n" + line)
-    return records
-
-
-def read_profile(out_dir: Path) -> dict[str, tuple[int, float]]:
-    """PySPH's profile_info.csv, top-level entries: name -> (calls, seconds)."""
-    path = out_dir / "profile_info.csv"
-    prof: dict[str, tuple[int, float]] = {}
-    if not path.exists():
-        return prof
-    with open(path, newline="") as f:
-        for row in csv.DictReader(f):
-            if row.get("level") == "0":
-                prof[row["function"]] = (int(row["calls"]), float(row["time"]))
-    return prof
-
-
 def analyse(out_dir: Path, fluid_prefix: str) -> dict:
-    records = read_log(out_dir)
-    arrays: dict[str, int] = {}
-    run_s = setup_s = None
-    t_first = t_end = None
-    steps = 0
-    compiled = False
-    integrator = None
-    for _level, stamp, msg in records:
-        if "No of particles:" in msg:
-            for name, count in re.findall(r"^\s+(\w+): (\d+)\s*$", msg, re.M):
-                if name != "Total":
-                    arrays[name] = int(count)
-        elif msg.startswith("Iteration="):
-            steps += 1
-            if t_first is None:
-                t_first = stamp
-        elif m := re.match(r"Run took: ([0-9.eE+-]+) secs", msg):
-            run_s, t_end = float(m.group(1)), stamp
-        elif m := re.match(r"Setup took: ([0-9.eE+-]+) secs", msg):
-            setup_s = float(m.group(1))
-        elif msg.startswith("Compiling code at"):
-            compiled = True
-        elif msg.startswith("Using integrator:"):
-            found = re.search(r"^\s+(\w+)\(", msg, re.M)
-            integrator = found.group(1) if found else None
-    if run_s is None or not arrays or steps == 0:
-        fail(f"could not find the particle counts, steps and run time in PySPH's log "
-             f"in {out_dir} (run it with --output-dir to keep it)", code=3)
-    prof = read_profile(out_dir)
-    overhead = sum(prof.get(k, (0, 0.0))[1]
-                   for k in ("Integrator.initial_acceleration", "Solver.dump_output"))
-    evals = sum(calls for name, (calls, _t) in prof.items()
-                if re.fullmatch(r"acceleration_eval_\d+", name))
-    n_fluid = sum(n for name, n in arrays.items() if name.startswith(fluid_prefix))
-    if n_fluid == 0:
-        fail(f"no particle array starts with {fluid_prefix!r}: {arrays}; see --fluid-prefix")
-    wall_log = (t_end - t_first).total_seconds() if t_first and t_end else None
-    return {
-        "arrays": arrays,
-        "n_fluid": n_fluid,
-        "n_solid": sum(arrays.values()) - n_fluid,
-        "steps": steps,
-        "run_s": run_s,
-        "wall_s": run_s - overhead if prof else run_s,
-        "wall_log_s": wall_log,
-        "setup_s": setup_s,
-        "forces_per_step": round(evals / steps, 3) if evals else None,
-        "integrator": integrator,
-        "compiled": compiled,
-    }
+    try:
+        return tools.analyse(out_dir, fluid_prefix)
+    except PeerError as e:
+        fail(f"{e} (run it with --output-dir to keep it)", code=3)
 
 
 def main(argv: list[str] | None = None) -> None:
     args, extra = parse_args(argv)
     exe = find_pysph(args.pysph)
-    version = pysph_version(exe)
+    version = tools.pysph_version(exe)
     load = os.getloadavg()[0]
     cpus = os.cpu_count() or 1
     if load + args.threads > cpus + 0.75:

@@ -37,6 +37,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-figures", dest="figures", action="store_false",
                    help="no PNG figures (matplotlib not needed)")
     p.add_argument("--list", action="store_true", help="list the cases and exit")
+    p.add_argument("--peers", default=None, metavar="LIST",
+                   help="also run peer codes on the cases they can run the same way, in "
+                        "this run, and put them on the speed-against-error plots: "
+                        "comma-separated names (pysph, splishsplash) or all (default: "
+                        "none); a peer that is not installed is reported, not an error")
+    p.add_argument("--peer-threads", type=int, default=None, metavar="N",
+                   help="OpenMP threads of the peers (default: Numba's thread count)")
     p.add_argument("--stability", action="store_true",
                    help="run the stability suite instead (hard cases, CFL and time-step "
                         "sweeps): writes stability.md and stability.csv")
@@ -85,6 +92,7 @@ def run_command(args, cases: dict | None = None) -> int:
         raise ValueError(f"unknown solver(s) {', '.join(bad)}; registered: {', '.join(SOLVERS)}")
     for b in args.backend:
         get_backend(b)  # a clear error now rather than after an hour of CPU runs
+    peer_names, peer_threads = _peer_options(args)
     writer = ReportWriter(args.report, overwrite=args.overwrite, figures=args.figures)
 
     def log(msg: str) -> None:
@@ -94,6 +102,13 @@ def run_command(args, cases: dict | None = None) -> int:
     log(f"validate --{args.mode}: {len(chosen)} case(s) x {len(solvers)} solver(s) x "
         f"{len(args.backend)} backend(s) -> {args.report}")
     result = run_suite(chosen, args.mode, solvers, args.backend, on_run=writer.add_run, log=log)
+    if peer_names:
+        from .peers import run_peers
+
+        result.peer_runs, result.peer_notes = run_peers(
+            chosen, args.mode, peer_names, peer_threads, on_run=writer.add_run, log=log)
+        result.meta["peers"] = " ".join(peer_names)
+        result.meta["peer_threads"] = peer_threads
     result.meta.update(_meta(args, solvers))
     result.meta["elapsed"] = time.perf_counter() - t0
     path = writer.finish(result)
@@ -106,6 +121,24 @@ def run_command(args, cases: dict | None = None) -> int:
     log(f"validation {'PASSED' if not failed else 'FAILED'}: {len(checks)} checks, "
         f"{len(failed)} failed, {result.meta['elapsed']:.0f} s; report {path}")
     return 0 if not failed else 1
+
+
+def _peer_options(args) -> tuple[list[str], int]:
+    """The peers asked for and their thread count (a ValueError for a bad one)."""
+    text = getattr(args, "peers", None)
+    if not text:
+        return [], 0
+    from .peers import parse_peers
+
+    names = parse_peers(text)
+    threads = getattr(args, "peer_threads", None)
+    if threads is None:
+        import numba
+
+        threads = int(numba.get_num_threads())
+    if threads < 1:
+        raise ValueError(f"--peer-threads must be >= 1, got {threads}")
+    return names, threads
 
 
 def main(argv: list[str] | None = None, cases: dict | None = None) -> int:

@@ -14,6 +14,13 @@ from .runner import SuiteResult
 
 _REF_MARKERS = ("o", "s", "^", "v", "D", "x")
 _SOLVER_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+_PEER_COLOURS = ("tab:red", "tab:orange", "tab:brown", "tab:pink")
+_PEER_MARKERS = ("*", "X", "P", "h")
+
+
+def _peer_style(code: str, codes: list[str]) -> tuple[str, str]:
+    k = codes.index(code)
+    return _PEER_COLOURS[k % len(_PEER_COLOURS)], _PEER_MARKERS[k % len(_PEER_MARKERS)]
 
 
 def _figure(width: float = 6.4, height: float = 4.2):
@@ -45,6 +52,20 @@ def draw_case_figures(result: SuiteResult, case: Case, out: Path) -> list[tuple[
             style = dict(ls="none", marker=".", ms=4) if plot.markers_only else dict(lw=1.0)
             ax.plot(s["x"], s["y"], color=cmap[k],
                     label=f"{r.solver}/{r.backend} {case.length_name}/dx={r.resolution:g}",
+                    **style)
+        peers = sorted((r for r in result.peer_runs if r.case == case.name and r.error is None),
+                       key=lambda r: (r.code, r.solver, r.resolution))
+        codes = list(dict.fromkeys(r.code for r in peers))
+        for r in peers:
+            s = r.series.get(plot.key)
+            if not s:
+                continue
+            colour, _m = _peer_style(r.code, codes)
+            style = dict(ls="none", marker="x", ms=4) if plot.markers_only else dict(
+                lw=1.0, ls="--")
+            ax.plot(s["x"], s["y"], color=colour, alpha=0.4 + 0.6 * r.resolution
+                    / max(p.resolution for p in peers),
+                    label=f"{r.code} {r.solver} {case.length_name}/dx={r.resolution:g}",
                     **style)
         for k, ref in enumerate(plot.references()):
             ax.plot(ref.x, ref.y, color="black", ls="-" if ref.line else "none",
@@ -103,10 +124,11 @@ def _convergence(result: SuiteResult, case: Case, out: Path) -> tuple[str, str]:
 def _speed(result: SuiteResult, case: Case, out: Path) -> tuple[str, str]:
     fig, ax = _figure()
     rows = [r for r in result.speed_table() if r["case"] == case.name]
-    keys = sorted({(r["solver"], r["backend"]) for r in rows})
+    ours = [r for r in rows if r["code"] == "sphnumba"]
+    keys = sorted({(r["solver"], r["backend"]) for r in ours})
     cm = _colours(len(keys))
     for k, (solver, backend) in enumerate(keys):
-        sel = sorted((r for r in rows if (r["solver"], r["backend"]) == (solver, backend)),
+        sel = sorted((r for r in ours if (r["solver"], r["backend"]) == (solver, backend)),
                      key=lambda r: r["resolution"])
         x = np.array([r["wall_per_sim_second"] for r in sel])
         y = np.array([r["error"] for r in sel])
@@ -114,11 +136,28 @@ def _speed(result: SuiteResult, case: Case, out: Path) -> tuple[str, str]:
         if not good.any():
             continue
         ax.loglog(x[good], y[good], marker=_SOLVER_MARKERS[k % len(_SOLVER_MARKERS)],
-                  color=cm[k], label=f"{solver}/{backend}")
+                  color=cm[k], label=f"sphnumba {solver}/{backend}")
         for r, xi, yi, g in zip(sel, x, y, good, strict=True):
             if g:
                 ax.annotate(f"{r['resolution']:g}", (xi, yi), fontsize=6,
                             textcoords="offset points", xytext=(3, 3))
+    peers = [r for r in rows if r["code"] != "sphnumba"]
+    codes = list(dict.fromkeys(r["code"] for r in peers))
+    for pkey in sorted({(r["code"], r["solver"], r["threads"]) for r in peers}):
+        sel = sorted((r for r in peers if (r["code"], r["solver"], r["threads"]) == pkey),
+                     key=lambda r: r["resolution"])
+        x = np.array([r["wall_per_sim_second"] for r in sel])
+        y = np.array([r["error"] for r in sel])
+        good = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+        if not good.any():
+            continue
+        colour, marker = _peer_style(pkey[0], codes)
+        ax.loglog(x[good], y[good], marker=marker, ms=8, color=colour, ls="--",
+                  label=f"{pkey[0]} {pkey[1]}/cpu, {pkey[2]} threads")
+        for r, xi, yi, g in zip(sel, x, y, good, strict=True):
+            if g:
+                ax.annotate(f"{r['resolution']:g}", (xi, yi), fontsize=6, color=colour,
+                            textcoords="offset points", xytext=(3, -8))
     ax.set(title=f"{case.name}: speed against error (labels: {case.length_name}/dx)",
            xlabel="wall-clock seconds per simulated second", ylabel=f"|{case.primary}|")
     ax.legend(fontsize=7)

@@ -8,7 +8,9 @@ Layout of the report folder::
     runs.csv             one row per run and metric, appended as each run finishes
     checks.csv           the tolerance checks
     convergence.csv      observed orders
-    speed_error.csv      wall time per simulated second against the primary error
+    speed_error.csv      wall time per simulated second against the primary error, for
+                         sphnumba (code "sphnumba") and peers run with --peers
+    peers.csv            peers that did not run (not installed, no set-up of a case)
     series/*.csv         every measured series (x, y), one file per run and series
     figures/*.png        series against references, convergence, speed against error
 
@@ -28,14 +30,16 @@ from pathlib import Path
 from .case import Case
 from .runner import RunRecord, SuiteResult
 
-RUN_COLUMNS = ("case", "solver", "backend", "resolution", "dx", "n_fluid", "steps",
+RUN_COLUMNS = ("code", "case", "solver", "backend", "resolution", "dx", "n_fluid", "steps",
                "sim_time", "wall_time", "elapsed", "metric", "value", "error")
 CHECK_COLUMNS = ("case", "solver", "backend", "resolution", "metric", "value", "tolerance",
                  "status")
 CONVERGENCE_COLUMNS = ("case", "solver", "backend", "metric", "points", "order", "constant",
                        "resolutions", "errors")
-SPEED_COLUMNS = ("case", "solver", "backend", "resolution", "dx", "n_fluid", "steps",
-                 "sim_time", "wall_time", "wall_per_sim_second", "metric", "error")
+SPEED_COLUMNS = ("code", "case", "solver", "backend", "threads", "resolution", "dx",
+                 "n_fluid", "steps", "sim_time", "wall_time", "wall_per_sim_second", "metric",
+                 "error")
+PEER_NOTE_COLUMNS = ("peer", "case", "status", "message")
 
 
 def _num(v) -> str:
@@ -131,7 +135,7 @@ class ReportWriter:
     def add_run(self, r: RunRecord) -> None:
         """Append one run's rows to runs.csv (flushed) and write its series files."""
         self._open()
-        head = [r.case, r.solver, r.backend, _num(r.resolution), _num(r.dx), r.n_fluid,
+        head = [r.code, r.case, r.solver, r.backend, _num(r.resolution), _num(r.dx), r.n_fluid,
                 r.steps, _num(r.sim_time), _num(r.wall_time), _num(r.elapsed)]
         if r.error is not None or not r.metrics:
             self._runs_csv.writerow(head + ["", "", (r.error or "").splitlines()[0]
@@ -150,7 +154,8 @@ class ReportWriter:
     @staticmethod
     def series_file(r: RunRecord, key: str) -> str:
         """File name of a run's series."""
-        return _slug(f"{r.case}__{r.solver}__{r.backend}__{r.resolution:g}__{key}") + ".csv"
+        code = "" if r.code == "sphnumba" else f"{r.code}__"
+        return _slug(f"{code}{r.case}__{r.solver}__{r.backend}__{r.resolution:g}__{key}") + ".csv"
 
     def finish(self, result: SuiteResult) -> Path:
         """Write results.json, the CSV tables, figures and report.md; returns the path of
@@ -168,12 +173,15 @@ class ReportWriter:
             checks=[dict(zip(CHECK_COLUMNS, (c.case, c.solver, c.backend, c.resolution,
                                              c.metric, c.value, c.tolerance, c.status),
                              strict=True)) for c in checks],
-            convergence=conv, speed_error=speed)
+            convergence=conv, speed_error=speed,
+            peer_runs=[r.to_dict() for r in result.peer_runs], peer_notes=result.peer_notes)
         with open(self.out / "results.json", "w") as fh:
             json.dump(_json_safe(data), fh, indent=1, allow_nan=False)
         self._table("checks.csv", CHECK_COLUMNS, data["checks"])
         self._table("convergence.csv", CONVERGENCE_COLUMNS, conv)
         self._table("speed_error.csv", SPEED_COLUMNS, speed)
+        if result.peer_runs or result.peer_notes:
+            self._table("peers.csv", PEER_NOTE_COLUMNS, result.peer_notes)
         figures = {}
         if self.figures:
             from .figures import draw_case_figures
@@ -205,7 +213,7 @@ def write_report(result: SuiteResult, out_dir: str | os.PathLike, overwrite: boo
                  figures: bool = True) -> Path:
     """Write the whole report of a finished suite; returns the path of report.md."""
     w = ReportWriter(out_dir, overwrite, figures)
-    for r in result.runs:
+    for r in result.runs + result.peer_runs:
         w.add_run(r)
     return w.finish(result)
 
@@ -253,6 +261,11 @@ def markdown(result: SuiteResult, checks, conv, figures: dict) -> str:
     if result.skipped:
         lines += ["Skipped: " + "; ".join(f"{c} with {s} ({why})"
                                           for c, s, why in result.skipped), ""]
+    if result.peer_notes:
+        lines += ["## Peers that did not run", ""]
+        lines += _md_table(["peer", "case", "status", "why"],
+                           [[n["peer"], n["case"] or "all", n["status"], n["message"]]
+                            for n in result.peer_notes])
     for case in result.cases:
         lines += _case_section(result, case, conv, figures.get(case.name, []))
     return "\n".join(lines) + "\n"
@@ -292,6 +305,42 @@ def _case_section(result: SuiteResult, case: Case, conv, figs) -> list[str]:
     failed = [r for r in runs if r.error is not None]
     for r in failed:
         lines += [f"Failed run {run_label(r, case)}:", "", "```", r.error.strip(), "```", ""]
+    lines += _peer_section(result, case)
     for name, caption in figs:
         lines += [f"![{caption}](figures/{name})", ""]
+    return lines
+
+
+def _peer_section(result: SuiteResult, case: Case) -> list[str]:
+    """The peers' runs of a case: their set-up, and a table like the case's own runs
+    (their numbers are compared, never checked)."""
+    runs = [r for r in result.peer_runs if r.case == case.name]
+    if not runs:
+        return []
+    from .peers import PEERS
+
+    lines = ["### Peers on the same case (same machine, same run; not checked)", ""]
+    for code in dict.fromkeys(r.code for r in runs):
+        peer = PEERS.get(code)
+        pc = peer.cases.get(case.name) if peer else None
+        title = peer.title if peer else code
+        version = next((r.params.get("version") for r in runs if r.code == code), None)
+        name = f"**{title} {version}**" if version else f"**{title}**"
+        lines += [name + (": " + pc.setup.strip() if pc else ""), ""]
+    keys = [m.key for m in case.metrics]
+    rows = []
+    for r in sorted(runs, key=lambda r: (r.code, r.solver, r.resolution)):
+        base = [r.code, r.solver, str(r.threads or "-"), _fmt(r.resolution), _fmt(r.dx),
+                str(r.n_fluid), str(r.steps), _fmt(r.wall_time, 3),
+                _fmt(r.wall_per_sim_second, 3)]
+        if r.error is not None:
+            rows.append(base + ["FAILED: " + r.error.splitlines()[0]] + [""] * (len(keys) - 1))
+        else:
+            rows.append(base + [_fmt(r.metrics.get(k)) for k in keys])
+    lines += _md_table(["code", "scheme", "threads", f"{case.length_name}/dx", "dx [m]",
+                        "particles", "steps", "wall [s]", "wall / sim s"] + keys, rows)
+    ours = [r for r in result.runs if r.case == case.name and r.error is None]
+    if ours:
+        lines += [f"sphnumba's runs of this case above used {ours[0].threads or '-'} CPU "
+                  "thread(s) (Numba).", ""]
     return lines

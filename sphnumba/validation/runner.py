@@ -19,7 +19,9 @@ class RunRecord:
     [m], metric values, series, simulated time [s], wall time of the steps [s] (first
     step left out, it carries the JIT compile of the integrator), elapsed time of the
     whole run including set-up and compiles [s], particle count, steps, the Simulation
-    parameters, and the error message if the run failed."""
+    parameters, the error message if the run failed, the code that ran it ("sphnumba",
+    or a peer's name: ``sphnumba.validation.peers``) and its CPU threads (0: not a CPU
+    run)."""
 
     case: str
     solver: str
@@ -35,6 +37,8 @@ class RunRecord:
     steps: int = 0
     params: dict = field(default_factory=dict)
     error: str | None = None
+    code: str = "sphnumba"
+    threads: int = 0
 
     @property
     def wall_per_sim_second(self) -> float:
@@ -76,13 +80,18 @@ class Check:
 @dataclass
 class SuiteResult:
     """Everything a report needs: the mode, the cases, the runs, skipped (case, solver,
-    reason) triples, and metadata (versions, host, date, total time)."""
+    reason) triples, metadata (versions, host, date, total time), and the peers' runs
+    of the same cases (``sphnumba.validation.peers``; in the speed table and figures,
+    never checked) with notes on peers that did not run (dicts: peer, case, status,
+    message)."""
 
     mode: str
     cases: list[Case]
     runs: list[RunRecord]
     skipped: list[tuple[str, str, str]] = field(default_factory=list)
     meta: dict = field(default_factory=dict)
+    peer_runs: list[RunRecord] = field(default_factory=list)
+    peer_notes: list[dict] = field(default_factory=list)
 
     def case(self, name: str) -> Case:
         """The case called ``name``."""
@@ -148,13 +157,15 @@ class SuiteResult:
         return rows
 
     def speed_table(self) -> list[dict]:
-        """Per run: wall time per simulated second against the case's primary error."""
+        """Per run, sphnumba's and the peers': wall time per simulated second against the
+        case's primary error."""
         rows = []
-        for r in self.runs:
+        for r in self.runs + self.peer_runs:
             if r.error is not None:
                 continue
             case = self.case(r.case)
-            rows.append(dict(case=r.case, solver=r.solver, backend=r.backend,
+            rows.append(dict(code=r.code, case=r.case, solver=r.solver, backend=r.backend,
+                             threads=r.threads,
                              resolution=r.resolution, dx=r.dx, n_fluid=r.n_fluid,
                              steps=r.steps, sim_time=r.sim_time, wall_time=r.wall_time,
                              wall_per_sim_second=r.wall_per_sim_second,
@@ -183,7 +194,16 @@ def run_case(case: Case, mode: str, solver: str, backend: str, resolution: float
     rec.series = out.series
     rec.sim_time, rec.wall_time = float(out.sim_time), float(out.wall_time)
     rec.n_fluid, rec.steps, rec.params = int(out.n_fluid), int(out.steps), dict(out.params)
+    rec.threads = _cpu_threads(backend)
     return rec
+
+
+def _cpu_threads(backend: str) -> int:
+    if backend != "cpu":
+        return 0
+    import numba
+
+    return int(numba.get_num_threads())
 
 
 def run_suite(cases: list[Case], mode: str, solvers: list[str], backends: list[str],

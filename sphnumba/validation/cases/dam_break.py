@@ -99,6 +99,35 @@ def _best_shift(T: np.ndarray, Z: np.ndarray, surge: np.ndarray) -> tuple[float,
     return dT, res
 
 
+def surge_metrics(ts: np.ndarray, fronts: np.ndarray, heights: np.ndarray, a: float,
+                  g: float) -> tuple[dict, dict]:
+    """The case's metrics and series from sampled times ts [s], front positions [m] and
+    column heights [m] (measured from the back wall and the floor) of a column of width
+    ``a`` [m] under gravity ``g`` [m/s^2]: (metrics, series), as ``run`` reports them.
+    Used for sphnumba's runs and for peers' runs of the same column."""
+    T, Z = ts * np.sqrt(2 * g / a), fronts / a
+    tau, H = ts * np.sqrt(g / a), heights / (2 * a)
+    surge, height = read_reference(SURGE), read_reference(HEIGHT)
+    use = surge[0] > 0  # T = 0 is the initial condition, not a measurement
+    dev = np.interp(surge[0][use], T, Z) / surge[1][use] - 1
+    hsel = (height[0] > 0) & (height[0] <= tau.max())
+    hdev = np.interp(height[0][hsel], tau, H) / height[1][hsel] - 1
+    shift, residual = _best_shift(T, Z, surge)
+    metrics = dict(front_mean_rel_dev=float(np.mean(np.abs(dev))),
+                   front_signed_mean_rel_dev=float(np.mean(dev)),
+                   front_time_shift=shift, front_shape_rel_dev=residual,
+                   height_mean_rel_dev=float(np.mean(np.abs(hdev))))
+    series = {"front": {"x": T.tolist(), "y": Z.tolist()},
+              "height": {"x": tau.tolist(), "y": H.tolist()}}
+    return metrics, series
+
+
+def end_time(a: float, g: float) -> float:
+    """The case's end time [s] for a column of width ``a`` [m]: 1.02 x the time of the
+    last tabulated front point."""
+    return float(read_reference(SURGE)[0].max() / np.sqrt(2 * g / a)) * 1.02
+
+
 def run(dx: float, mode: str, sim_kw: dict):
     """Run the Martin & Moyce column at spacing ``dx`` [m] up to the last tabulated front
     (T = 3.33); returns the CaseRun."""
@@ -111,8 +140,7 @@ def run_dam_break_case(dx: float, sim_kw: dict, t_end: float | None = None):
     scene = s.make_case("dam-break-2d", dx=dx)
     g = float(np.linalg.norm(scene.gravity))
     a = A_DAM
-    surge, height = read_reference(SURGE), read_reference(HEIGHT)
-    t_end = t_end or float(surge[0].max() / np.sqrt(2 * g / a)) * 1.02
+    t_end = t_end or end_time(a, g)
     sim = s.Simulation(scene, **sim_kw)
     ts, xs, hs = [], [], []
 
@@ -124,20 +152,7 @@ def run_dam_break_case(dx: float, sim_kw: dict, t_end: float | None = None):
 
     sim.add_observer(probe, every_time=0.005)
     wall = timed_run(sim, t_end)
-    ts, xs, hs = map(np.array, (ts, xs, hs))
-    T, Z = ts * np.sqrt(2 * g / a), xs / a
-    tau, H = ts * np.sqrt(g / a), hs / (2 * a)
-    use = surge[0] > 0  # T = 0 is the initial condition, not a measurement
-    dev = np.interp(surge[0][use], T, Z) / surge[1][use] - 1
-    hsel = (height[0] > 0) & (height[0] <= tau.max())
-    hdev = np.interp(height[0][hsel], tau, H) / height[1][hsel] - 1
-    shift, residual = _best_shift(T, Z, surge)
-    metrics = dict(front_mean_rel_dev=float(np.mean(np.abs(dev))),
-                   front_signed_mean_rel_dev=float(np.mean(dev)),
-                   front_time_shift=shift, front_shape_rel_dev=residual,
-                   height_mean_rel_dev=float(np.mean(np.abs(hdev))))
-    series = {"front": {"x": T.tolist(), "y": Z.tolist()},
-              "height": {"x": tau.tolist(), "y": H.tolist()}}
+    metrics, series = surge_metrics(np.array(ts), np.array(xs), np.array(hs), a, g)
     return finish(sim, metrics, series, wall)
 
 
