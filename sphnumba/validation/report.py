@@ -39,7 +39,7 @@ CONVERGENCE_COLUMNS = ("case", "solver", "backend", "metric", "points", "order",
 SPEED_COLUMNS = ("code", "case", "solver", "backend", "threads", "resolution", "dx",
                  "n_fluid", "steps", "sim_time", "wall_time", "wall_per_sim_second", "metric",
                  "error")
-PEER_NOTE_COLUMNS = ("peer", "case", "status", "message")
+PEER_NOTE_COLUMNS = ("peer", "title", "version", "case", "status", "message")
 
 
 def _num(v) -> str:
@@ -261,11 +261,12 @@ def markdown(result: SuiteResult, checks, conv, figures: dict) -> str:
     if result.skipped:
         lines += ["Skipped: " + "; ".join(f"{c} with {s} ({why})"
                                           for c, s, why in result.skipped), ""]
-    if result.peer_notes:
+    absent = [n for n in result.peer_notes if n["status"] != "ran"]
+    if absent:
         lines += ["## Peers that did not run", ""]
         lines += _md_table(["peer", "case", "status", "why"],
-                           [[n["peer"], n["case"] or "all", n["status"], n["message"]]
-                            for n in result.peer_notes])
+                           [[n["title"], n["case"] or "all", n["status"], n["message"]]
+                            for n in absent])
     for case in result.cases:
         lines += _case_section(result, case, conv, figures.get(case.name, []))
     return "\n".join(lines) + "\n"
@@ -317,16 +318,11 @@ def _peer_section(result: SuiteResult, case: Case) -> list[str]:
     runs = [r for r in result.peer_runs if r.case == case.name]
     if not runs:
         return []
-    from .peers import PEERS
-
     lines = ["### Peers on the same case (same machine, same run; not checked)", ""]
-    for code in dict.fromkeys(r.code for r in runs):
-        peer = PEERS.get(code)
-        pc = peer.cases.get(case.name) if peer else None
-        title = peer.title if peer else code
-        version = next((r.params.get("version") for r in runs if r.code == code), None)
-        name = f"**{title} {version}**" if version else f"**{title}**"
-        lines += [name + (": " + pc.setup.strip() if pc else ""), ""]
+    for n in result.peer_notes:
+        if n["case"] == case.name and n["status"] == "ran":
+            name = f"**{n['title']} {n['version']}**" if n["version"] else f"**{n['title']}**"
+            lines += [f"{name}: {n['message'].strip()}", ""]
     keys = [m.key for m in case.metrics]
     rows = []
     for r in sorted(runs, key=lambda r: (r.code, r.solver, r.resolution)):

@@ -55,8 +55,9 @@ def run_peers(cases: list[Case], mode: str, names: list[str], threads: int,
     """Run each named peer on each of ``cases`` it can run, at the resolutions of
     ``mode``, on ``threads`` threads, one after the other in temporary folders (removed
     afterwards). Returns (runs, notes); a failed run is a RunRecord with ``error`` set,
-    never an exception; notes are dicts (peer, case, status, message) with status "not
-    available" or "not run"."""
+    never an exception; notes are dicts (peer, case, status, message, title, version):
+    status "ran" (message: the peer's set-up of the case), "not available" (message:
+    why, and how to install it) or "not run" (message: why)."""
     peers = PEERS if peers is None else peers
     runs: list[RunRecord] = []
     notes: list[dict] = []
@@ -65,7 +66,8 @@ def run_peers(cases: list[Case], mode: str, names: list[str], threads: int,
         peer = peers[name]
         why = peer.unavailable()
         if why is not None:
-            notes.append(dict(peer=name, case="", status="not available", message=why))
+            notes.append(dict(peer=name, case="", status="not available", message=why,
+                              title=peer.title, version=None))
             say(f"peer {peer.title}: not available ({why})")
             continue
         version = peer.version()
@@ -73,8 +75,11 @@ def run_peers(cases: list[Case], mode: str, names: list[str], threads: int,
             pc = peer.cases.get(case.name)
             if pc is None:
                 why = peer.not_run.get(case.name, f"{peer.title} has no set-up of this case")
-                notes.append(dict(peer=name, case=case.name, status="not run", message=why))
+                notes.append(dict(peer=name, case=case.name, status="not run", message=why,
+                                  title=peer.title, version=version))
                 continue
+            notes.append(dict(peer=name, case=case.name, status="ran", message=pc.setup,
+                              title=peer.title, version=version))
             for res in pc.resolutions.get(mode, case.resolutions[mode]):
                 rec = _run_one(peer, pc, case, float(res), threads)
                 rec.params.setdefault("version", version)
