@@ -72,7 +72,7 @@ def test_a_peer_front_on_the_table_has_zero_deviation():
     np.testing.assert_allclose(series["front"]["y"][1:], Z, rtol=1e-12)
     assert metrics["front_mean_rel_dev"] == pytest.approx(0.0, abs=1e-12)
     assert metrics["front_time_shift"] == pytest.approx(0.0, abs=1e-9)
-    assert geo["a"] == pytest.approx(0.2, abs=1e-12)
+    assert geo["a"] == pytest.approx(0.2, abs=1e-12) and geo["escaped"] == 0
 
 
 def test_a_peer_front_half_ahead_deviates_by_half():
@@ -80,6 +80,16 @@ def test_a_peer_front_half_ahead_deviates_by_half():
     metrics, _series, _geo = dam_break_from_frames(frames, 0.001, G)
     assert metrics["front_mean_rel_dev"] == pytest.approx(0.5, abs=1e-12)
     assert metrics["front_signed_mean_rel_dev"] == pytest.approx(0.5, abs=1e-12)
+
+
+def test_particles_through_the_floor_are_counted():
+    frames, _T, _Z = _frames_following_the_table(1.0)
+    t, pos = frames[-1]
+    pos = pos.copy()
+    pos[1, :3] = -0.1 - 0.0015  # three particles 1.5 dx below the floor face at y0 = -0.1
+    pos[1, 3] = -0.1 - 0.0005  # one half a spacing below: not counted
+    _m, _s, geo = dam_break_from_frames(frames[:-1] + [(t, pos)], 0.001, G)
+    assert geo["escaped"] == 3
 
 
 def test_frames_without_the_initial_column_are_refused():
@@ -218,7 +228,7 @@ def _peer_run(res: float, threads: int, work: Path) -> RunRecord:
 
 FAKE = {
     "fakepeer": Peer("fakepeer", "FakePeer", "pip install fake", lambda: None, lambda: "1.0",
-                     {"toy": PeerCase("toy", "wcsph", "its set-up", _peer_run)}),
+                     {"toy": (PeerCase("toy", "wcsph", "its set-up", _peer_run),)}),
     "absent": Peer("absent", "Absent", "pip install absent",
                    lambda: "absent is not installed; pip install absent", lambda: None, {}),
 }
@@ -304,3 +314,22 @@ def test_real_pysph_dam_break(tmp_path):
     # comparison: 9-13 % ahead); normalising by the wrong width (our a = 0.5 m) would
     # put it 50 % or more off
     assert rec.metrics["front_mean_rel_dev"] < 0.25
+
+
+@pytest.mark.slow
+def test_real_splishsplash_dam_break(tmp_path):
+    from sphnumba.validation.peers import splishsplash_cases
+
+    why = splishsplash_cases.SPLISHSPLASH.unavailable()
+    if why is not None:
+        pytest.skip(why)
+    rec = splishsplash_cases.run_dam_break("dfsph", 10, 1, tmp_path)
+    # our column: a = 0.5 m, a/dx = 10 by 2a/dx = 20 particles, n^2 = 2 exactly
+    assert rec.n_fluid == 200 and rec.params["escaped"] == 0
+    assert rec.params["column_width"] == pytest.approx(0.5, abs=1e-6)
+    assert rec.params["n_squared"] == pytest.approx(2.0, abs=1e-6)
+    assert rec.sim_time == pytest.approx(pysph_cases.end_time(0.5, G), rel=0.02)
+    assert 0 < rec.wall_time <= rec.params["run_s"]
+    # a front that never left the wall would be 55 % behind the table on average, one
+    # normalised by twice the width 100 % ahead
+    assert rec.metrics["front_mean_rel_dev"] < 0.5

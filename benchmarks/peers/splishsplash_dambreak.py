@@ -37,7 +37,9 @@ Usage::
     python benchmarks/peers/splishsplash_dambreak.py --method wcsph --radius 0.015 \\
         --stop-at 0.1 --threads 2
 
-Needs ``pip install pysplishsplash`` and, on Debian/Ubuntu,
+Install check, environment, cube and summary parsing are
+``sphnumba.validation.peers.splishsplash_tools`` (shared with ``sphnumba validate
+--peers``). Needs ``pip install pysplishsplash`` and, on Debian/Ubuntu,
 ``apt-get install -y libgl1 libglx0 libopengl0 libglu1-mesa libx11-6``. The wheel's import
 crashes unless the system GL dispatcher is preloaded, so this script re-executes itself with
 ``LD_PRELOAD`` set (and ``OMP_NUM_THREADS``). The last line on stdout is one JSON object
@@ -49,42 +51,25 @@ from __future__ import annotations
 import argparse
 import hashlib
 import importlib.metadata
-import importlib.util
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-GL_DISPATCH = "/lib/x86_64-linux-gnu/libGLdispatch.so.0"
-APT_PACKAGES = "libgl1 libglx0 libopengl0 libglu1-mesa libx11-6"
-INSTALL_HINT = (
-    "install it with:\n"
-    "    pip install pysplishsplash\n"
-    f"    apt-get update && apt-get install -y {APT_PACKAGES}"
+from sphnumba.validation.peers.splishsplash_tools import (
+    BOUNDARIES,
+    METHODS,
+    child_env,
+    cube_obj_text,
+    env_ready,
+    parse_summary,
+    unavailable,
 )
+
 REEXEC_FLAG = "_SPLISHSPLASH_DAMBREAK_REEXEC"
-
-METHODS = {"wcsph": 0, "pcisph": 1, "iisph": 3, "dfsph": 4}
-BOUNDARIES = {"akinci": 0, "volume-map": 2}
-
-# Unit cube centred at the origin: corners, and triangles as 1-based corner indices in
-# counter-clockwise order seen from outside (normals point outwards).
-CUBE_VERTICES = [
-    (-0.5, -0.5, -0.5), (0.5, -0.5, -0.5), (0.5, 0.5, -0.5), (-0.5, 0.5, -0.5),
-    (-0.5, -0.5, 0.5), (0.5, -0.5, 0.5), (0.5, 0.5, 0.5), (-0.5, 0.5, 0.5),
-]
-CUBE_TRIANGLES = [
-    (1, 4, 3), (1, 3, 2),  # z = -0.5
-    (5, 6, 7), (5, 7, 8),  # z = +0.5
-    (1, 2, 6), (1, 6, 5),  # y = -0.5
-    (4, 8, 7), (4, 7, 3),  # y = +0.5
-    (1, 5, 8), (1, 8, 4),  # x = -0.5
-    (2, 3, 7), (2, 7, 6),  # x = +0.5
-]
 
 
 def fail(message: str) -> None:
@@ -120,30 +105,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def ensure_environment(args: argparse.Namespace) -> None:
     """Check the install; set OMP_NUM_THREADS and LD_PRELOAD, re-executing if needed."""
-    if importlib.util.find_spec("pysplishsplash") is None:
-        fail("pysplishsplash is not installed; " + INSTALL_HINT)
-    if not os.path.exists(GL_DISPATCH):
-        fail(f"{GL_DISPATCH} is missing (system OpenGL libraries); " + INSTALL_HINT)
-    threads_ok = os.environ.get("OMP_NUM_THREADS") == str(args.threads)
-    preload = os.environ.get("LD_PRELOAD", "")
-    if GL_DISPATCH in preload.split(":") and threads_ok:
+    why = unavailable()
+    if why is not None:
+        fail(why)
+    if env_ready(args.threads):
         return
     if os.environ.get(REEXEC_FLAG) == "1":
         fail("LD_PRELOAD / OMP_NUM_THREADS are still not set after re-executing")
-    env = dict(os.environ, OMP_NUM_THREADS=str(args.threads), **{REEXEC_FLAG: "1"})
-    if GL_DISPATCH not in preload.split(":"):
-        env["LD_PRELOAD"] = ":".join(x for x in (GL_DISPATCH, preload) if x)
+    env = dict(child_env(args.threads), **{REEXEC_FLAG: "1"})
     sys.stdout.flush()
     sys.stderr.flush()
     # sys.orig_argv keeps interpreter options such as -X faulthandler.
     os.execve(sys.executable, [sys.executable, *sys.orig_argv[1:]], env)
-
-
-def cube_obj_text() -> str:
-    lines = ["# unit cube centred at the origin, outward normals"]
-    lines += [f"v {x} {y} {z}" for x, y, z in CUBE_VERTICES]
-    lines += [f"f {a} {b} {c}" for a, b, c in CUBE_TRIANGLES]
-    return "\n".join(lines) + "\n"
 
 
 def make_scene(method: str, radius: float, boundary: str, obj_name: str) -> dict:
@@ -224,37 +197,6 @@ def prepare_scene(args: argparse.Namespace) -> Path:
 def boundary_cache_ready(scene_file: Path) -> bool:
     cache = scene_file.parent / "Cache"
     return cache.is_dir() and any(cache.iterdir())
-
-
-def parse_summary(text: str) -> dict:
-    """Counters from the summaries SPlisHSPlasH prints when its simulator is destroyed.
-
-    Lines look like ``Time sum: SimStep: 32.3 ms``, ``Average time: SimStep: 6.4 ms``,
-    ``Total number: Time step size: 0.025`` and ``Average number: DFSPH - iterations: 2``.
-    """
-
-    def last(pattern: str) -> float | None:
-        found = re.findall(pattern, text)
-        return float(found[-1]) if found else None
-
-    num = r"([-+0-9.eE]+)"
-    out: dict = {
-        "simstep_sum_ms": last(rf"Time sum: SimStep: {num} ms"),
-        "simstep_avg_ms": last(rf"Average time: SimStep: {num} ms"),
-        "dt_sum": last(rf"Total number: Time step size: {num}"),
-        "dt_avg": last(rf"Average number: Time step size: {num}"),
-        "n_fluid": last(r"Number of fluid particles: (\d+)"),
-        "n_boundary": last(r"Number of boundary particles: (\d+)"),
-        "iterations": {k: float(v) for k, v in
-                       re.findall(rf"Average number: \w+ - (iterations\w*): {num}", text)},
-    }
-    steps = None
-    if out["dt_sum"] and out["dt_avg"]:
-        steps = round(out["dt_sum"] / out["dt_avg"])
-    elif out["simstep_sum_ms"] and out["simstep_avg_ms"]:
-        steps = round(out["simstep_sum_ms"] / out["simstep_avg_ms"])
-    out["steps"] = steps
-    return out
 
 
 def simulate(scene_file: Path, stop_at: float, output_dir: Path) -> dict:

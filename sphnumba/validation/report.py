@@ -335,6 +335,12 @@ def _peer_section(result: SuiteResult, case: Case) -> list[str]:
             rows.append(base + [_fmt(r.metrics.get(k)) for k in keys])
     lines += _md_table(["code", "scheme", "threads", f"{case.length_name}/dx", "dx [m]",
                         "particles", "steps", "wall [s]", "wall / sim s"] + keys, rows)
+    leaky = [f"{r.code} {r.solver} at {case.length_name}/dx = {r.resolution:g}: "
+             f"{r.params['escaped']} of {r.n_fluid}" for r in runs
+             if r.error is None and r.params.get("escaped")]
+    if leaky:
+        lines += ["Particles through the walls at the end (more than dx below the floor or "
+                  "behind the back wall): " + "; ".join(leaky) + ".", ""]
     ours = [r for r in result.runs if r.case == case.name and r.error is None]
     if ours:
         lines += [f"sphnumba's runs of this case above used {ours[0].threads or '-'} CPU "

@@ -72,21 +72,22 @@ def run_peers(cases: list[Case], mode: str, names: list[str], threads: int,
             continue
         version = peer.version()
         for case in cases:
-            pc = peer.cases.get(case.name)
-            if pc is None:
+            schemes = peer.cases.get(case.name, ())
+            if not schemes:
                 why = peer.not_run.get(case.name, f"{peer.title} has no set-up of this case")
                 notes.append(dict(peer=name, case=case.name, status="not run", message=why,
                                   title=peer.title, version=version))
                 continue
-            notes.append(dict(peer=name, case=case.name, status="ran", message=pc.setup,
-                              title=peer.title, version=version))
-            for res in pc.resolutions.get(mode, case.resolutions[mode]):
-                rec = _run_one(peer, pc, case, float(res), threads)
-                rec.params.setdefault("version", version)
-                runs.append(rec)
-                say(_summary(peer, case, rec))
-                if on_run:
-                    on_run(rec)
+            for pc in schemes:
+                notes.append(dict(peer=name, case=case.name, status="ran", message=pc.setup,
+                                  title=peer.title, version=version))
+                for res in pc.resolutions.get(mode, case.resolutions[mode]):
+                    rec = _run_one(peer, pc, case, float(res), threads)
+                    rec.params.setdefault("version", version)
+                    runs.append(rec)
+                    say(_summary(peer, case, rec))
+                    if on_run:
+                        on_run(rec)
     return runs, notes
 
 

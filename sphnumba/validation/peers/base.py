@@ -40,7 +40,8 @@ class PeerCase:
 class Peer:
     """A peer code: name (``--peers`` key and the ``code`` column), title, install (how
     to install it), unavailable() -> None when it can run here, else why not (with
-    ``install``), version() -> its version or None, cases: case name -> PeerCase,
+    ``install``), version() -> its version or None, cases: case name -> its PeerCases
+    (one per scheme),
     not_run: case name -> why the peer does not run that case (reported)."""
 
     name: str
@@ -48,5 +49,5 @@ class Peer:
     install: str
     unavailable: Callable[[], str | None]
     version: Callable[[], str | None]
-    cases: Mapping[str, PeerCase]
+    cases: Mapping[str, tuple[PeerCase, ...]]
     not_run: Mapping[str, str] = field(default_factory=dict)

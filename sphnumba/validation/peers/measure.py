@@ -41,4 +41,6 @@ def dam_break_from_frames(frames: list[tuple[float, np.ndarray]], dx: float,
     fronts = np.array([front_position(p - shift, dx) for _, p in frames])
     heights = np.array([column_height(p - shift, dx) for _, p in frames])
     metrics, series = surge_metrics(ts, fronts, heights, geo["a"], g)
+    last = frames[-1][1] - shift
+    geo["escaped"] = int(np.count_nonzero((last[0] < -dx) | (last[-1] < -dx)))
     return metrics, series, geo

@@ -86,7 +86,8 @@ def run_dam_break(resolution: float, threads: int, work: Path) -> RunRecord:
     rec.params = dict(
         kernel=info["kernel"], integrator=info["integrator"], hdx=HDX, c0=C0,
         n_solid=info["n_solid"], frames=len(frames), column_width=geo["a"],
-        column_height=geo["height"], n_squared=geo["n_squared"], run_s=info["run_s"],
+        column_height=geo["height"], n_squared=geo["n_squared"], escaped=geo["escaped"],
+        run_s=info["run_s"],
         wall_log_s=info["wall_log_s"], setup_s=info["setup_s"], process_s=process_s,
         process_cpu_s=cpu_s, compiled=info["compiled"],
         command=" ".join([SCRIPT.name, *cmd[len(python) + 1:]]))
@@ -94,25 +95,26 @@ def run_dam_break(resolution: float, threads: int, work: Path) -> RunRecord:
 
 
 DAM_BREAK_SETUP = """\
-PySPH's `dam_break_2d` example with its default scheme: WCSPH, Wendland quintic kernel,
-h = 1.3 dx (support 2.6 dx), density by continuity, Tait equation gamma = 7 with c0 =
-10 sqrt(2 g 2a), Monaghan artificial viscosity alpha = 0.1 (ours: 0.02), XSPH, smoothing
-length updated from the density (Ferrari), PEC integrator with an adaptive time step;
-walls: 4 layers of dynamic boundary particles (density by continuity from the fluid,
-Tait pressure with the Hughes-Graham correction), with the artificial viscosity acting
-against them as against fluid (ours: Adami walls). Run through
-`sphnumba/validation/peers/pysph_dam_break_2d.py`, which changes three things of the
-example and nothing else: (1) the particle mass and smoothing length follow `--dx` (the
-example keeps those of its default dx = 0.03 whatever `--dx` says), (2) the column is a/dx
-by 2a/dx particles, a = 1 m, so n^2 = 2 exactly (the example's block has one more row and
-column: n^2 = 1.97 at dx = 0.03), (3) the tank is 6a long as ours (the example's 4 m tank
-ends before the last two tabulated front points). Our column is a = 0.5 m: the case is
-compared in Z = x/a and T = t sqrt(2g/a), and resolutions are a/dx for both. The peer runs
-to the same T (t = 0.767 s), writing particle files about every 0.005 s (`--pfreq`); the
-front and the column height are measured on them with the case's own functions, walls and
-floor at half a spacing outside the first particles as in our scenes. Timing: the steps
-only (PySPH's `Run took` minus its profiler's initial force evaluation and output dumps),
-on the same number of OpenMP threads as sphnumba's Numba threads."""
+PySPH's `dam_break_2d` example with its default scheme: WCSPH, Wendland quintic kernel, h
+= 1.3 dx (support 2.6 dx; ours: cubic spline, h = 1.3 dx, support 2.6 dx), density by
+continuity, Tait equation gamma = 7 with c0 = 10 sqrt(2 g 2a) (ours: the same), Monaghan
+artificial viscosity alpha = 0.1 (ours: 0.02), XSPH, smoothing length updated from the
+density (Ferrari), PEC integrator with an adaptive time step; walls: 4 layers of dynamic
+boundary particles (density by continuity from the fluid, Tait pressure with the
+Hughes-Graham correction), with the artificial viscosity acting against them as against
+fluid (ours: Adami walls). Run through `sphnumba/validation/peers/pysph_dam_break_2d.py`,
+which changes three things of the example and nothing else: (1) the particle mass and
+smoothing length follow `--dx` (the example keeps those of its default dx = 0.03 whatever
+`--dx` says), (2) the column is a/dx by 2a/dx particles, a = 1 m, so n^2 = 2 exactly (the
+example's block has one more row and column: n^2 = 1.97 at dx = 0.03), (3) the tank is 6a
+long as ours (the example's 4 m tank ends before the last two tabulated front points). Our
+column is a = 0.5 m: the case is compared in Z = x/a and T = t sqrt(2g/a), and resolutions
+are a/dx for both. The peer runs to the same T (t = 0.767 s), writing particle files about
+every 0.005 s (`--pfreq`); the front and the column height are measured on them with the
+case's own functions, walls and floor at half a spacing outside the first particles as in
+our scenes. Timing: the steps only (PySPH's `Run took` minus its profiler's initial force
+evaluation and output dumps), on the same number of OpenMP threads as sphnumba's Numba
+threads."""
 
 PYSPH = Peer(
     name="pysph",
@@ -120,6 +122,11 @@ PYSPH = Peer(
     install=pysph.INSTALL_HINT,
     unavailable=_unavailable,
     version=_version,
-    cases={"dam-break-2d": PeerCase("dam-break-2d", "wcsph", DAM_BREAK_SETUP, run_dam_break,
-                                    length=A_PEER)},
+    cases={"dam-break-2d": (PeerCase("dam-break-2d", "wcsph", DAM_BREAK_SETUP, run_dam_break,
+                                     length=A_PEER),)},
+    not_run={"hydrostatic-2d": (
+        "its hydrostatic_tank example is another set-up (a 2 m x 0.9 m tank, g = 1 m/s^2 "
+        "ramped in over 1 s, fixed 100 x 45 particles, no option to change them), and the "
+        "case's primary metric reads our wall probe, which has no counterpart in its "
+        "output")},
 )
