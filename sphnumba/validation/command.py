@@ -99,6 +99,7 @@ def run_command(args, cases: dict | None = None) -> int:
         print(msg, file=sys.stderr, flush=True)
 
     t0 = time.perf_counter()
+    load_start = os.getloadavg()[0]
     log(f"validate --{args.mode}: {len(chosen)} case(s) x {len(solvers)} solver(s) x "
         f"{len(args.backend)} backend(s) -> {args.report}")
     result = run_suite(chosen, args.mode, solvers, args.backend, on_run=writer.add_run, log=log)
@@ -111,6 +112,9 @@ def run_command(args, cases: dict | None = None) -> int:
         result.meta["peer_threads"] = peer_threads
     result.meta.update(_meta(args, solvers))
     result.meta["elapsed"] = time.perf_counter() - t0
+    # other processes on the machine slow every timing in the report: say how busy it was
+    result.meta["load_1min_start"] = round(load_start, 2)
+    result.meta["load_1min_end"] = round(os.getloadavg()[0], 2)
     path = writer.finish(result)
     checks = result.checks()
     failed = [c for c in checks if c.status == "fail"]

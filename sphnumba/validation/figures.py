@@ -14,13 +14,17 @@ from .runner import SuiteResult
 
 _REF_MARKERS = ("o", "s", "^", "v", "D", "x")
 _SOLVER_MARKERS = ("o", "s", "^", "D", "v", "P", "X")
-_PEER_COLOURS = ("tab:red", "tab:orange", "tab:brown", "tab:pink")
+_PEER_COLOURS = ("tab:red", "tab:orange", "tab:brown", "tab:pink", "tab:gray", "tab:olive",
+                 "tab:cyan", "tab:blue")
 _PEER_MARKERS = ("*", "X", "P", "h")
 
 
-def _peer_style(code: str, codes: list[str]) -> tuple[str, str]:
-    k = codes.index(code)
-    return _PEER_COLOURS[k % len(_PEER_COLOURS)], _PEER_MARKERS[k % len(_PEER_MARKERS)]
+def _peer_style(code: str, solver: str, keys: list[tuple[str, str]]) -> tuple[str, str]:
+    """Colour of a peer's (code, solver) series, one each, and its code's marker."""
+    codes = list(dict.fromkeys(c for c, _s in keys))
+    k = keys.index((code, solver))
+    return (_PEER_COLOURS[k % len(_PEER_COLOURS)],
+            _PEER_MARKERS[codes.index(code) % len(_PEER_MARKERS)])
 
 
 def _figure(width: float = 6.4, height: float = 4.2):
@@ -55,12 +59,12 @@ def draw_case_figures(result: SuiteResult, case: Case, out: Path) -> list[tuple[
                     **style)
         peers = sorted((r for r in result.peer_runs if r.case == case.name and r.error is None),
                        key=lambda r: (r.code, r.solver, r.resolution))
-        codes = list(dict.fromkeys(r.code for r in peers))
+        pkeys = list(dict.fromkeys((r.code, r.solver) for r in peers))
         for r in peers:
             s = r.series.get(plot.key)
             if not s:
                 continue
-            colour, _m = _peer_style(r.code, codes)
+            colour, _m = _peer_style(r.code, r.solver, pkeys)
             style = dict(ls="none", marker="x", ms=4) if plot.markers_only else dict(
                 lw=1.0, ls="--")
             ax.plot(s["x"], s["y"], color=colour, alpha=0.4 + 0.6 * r.resolution
@@ -135,14 +139,16 @@ def _speed(result: SuiteResult, case: Case, out: Path) -> tuple[str, str]:
         good = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
         if not good.any():
             continue
+        threads = sel[0]["threads"]
         ax.loglog(x[good], y[good], marker=_SOLVER_MARKERS[k % len(_SOLVER_MARKERS)],
-                  color=cm[k], label=f"sphnumba {solver}/{backend}")
+                  color=cm[k], label=f"sphnumba {solver}/{backend}"
+                  + (f", {threads} thread(s)" if threads else ""))
         for r, xi, yi, g in zip(sel, x, y, good, strict=True):
             if g:
                 ax.annotate(f"{r['resolution']:g}", (xi, yi), fontsize=6,
                             textcoords="offset points", xytext=(3, 3))
     peers = [r for r in rows if r["code"] != "sphnumba"]
-    codes = list(dict.fromkeys(r["code"] for r in peers))
+    pkeys = sorted({(r["code"], r["solver"]) for r in peers})
     for pkey in sorted({(r["code"], r["solver"], r["threads"]) for r in peers}):
         sel = sorted((r for r in peers if (r["code"], r["solver"], r["threads"]) == pkey),
                      key=lambda r: r["resolution"])
@@ -151,9 +157,9 @@ def _speed(result: SuiteResult, case: Case, out: Path) -> tuple[str, str]:
         good = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
         if not good.any():
             continue
-        colour, marker = _peer_style(pkey[0], codes)
+        colour, marker = _peer_style(pkey[0], pkey[1], pkeys)
         ax.loglog(x[good], y[good], marker=marker, ms=8, color=colour, ls="--",
-                  label=f"{pkey[0]} {pkey[1]}/cpu, {pkey[2]} threads")
+                  label=f"{pkey[0]} {pkey[1]}/cpu, {pkey[2]} thread(s)")
         for r, xi, yi, g in zip(sel, x, y, good, strict=True):
             if g:
                 ax.annotate(f"{r['resolution']:g}", (xi, yi), fontsize=6, color=colour,

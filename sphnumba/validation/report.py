@@ -319,8 +319,11 @@ def _peer_section(result: SuiteResult, case: Case) -> list[str]:
     if not runs:
         return []
     lines = ["### Peers on the same case (same machine, same run; not checked)", ""]
+    shown = set()
     for n in result.peer_notes:
-        if n["case"] == case.name and n["status"] == "ran":
+        if n["case"] == case.name and n["status"] == "ran" and (
+                n["peer"], n["message"]) not in shown:  # one set-up shared by its schemes
+            shown.add((n["peer"], n["message"]))
             name = f"**{n['title']} {n['version']}**" if n["version"] else f"**{n['title']}**"
             lines += [f"{name}: {n['message'].strip()}", ""]
     keys = [m.key for m in case.metrics]

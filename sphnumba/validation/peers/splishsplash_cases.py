@@ -83,36 +83,33 @@ def run_dam_break(method: str, resolution: float, threads: int, work: Path) -> R
 
 
 SETUP = """\
-SPlisHSPlasH in its 2D mode (`sim2D`), solver {method}: the column a = 0.5 m wide and 2a
-high as ours, at the same a/dx (particle radius r = dx/2), in a closed box 6a x 3a (ours:
-open top, 3a high walls; the water does not reach the top before the last tabulated
-point); its 2D cubic spline with support 4r = 2 dx (ours: cubic spline, h = 1.3 dx,
-support 2.6 dx); walls: Akinci et al. 2012 boundary particles sampled on the box's
-edges (ours: Adami walls); rho0 = 1000, its standard viscosity 0.01 (ours: artificial
-viscosity alpha = 0.02); CFL factor 1, largest step {max_dt}{solver}. Its block sampling
-puts the first particles r from the walls (ours: dx/2 = r). Positions are read from its
-position buffer about every 0.005 s of simulated time, in the run's own process; the
-front and the column height are measured on them with the case's own functions. Timing:
-the steps only, the first counted at the mean cost of the others (as ours), without the
-time spent copying positions; same thread count as ours (OpenMP)."""
-
-_SOLVER = {"wcsph": (": our equation of state, stiffness rho0 c0^2 / 7 with our c0 = 10 "
-                     "sqrt(2 g 2a) and exponent 7, and our acoustic bound dt <= 0.25 (1.3 dx)"
-                     " / c0 (its CFL ignores the speed of sound; with its benchmark's "
-                     "stiffness 5e4 the column leaks through the floor in 2D)"),
-           "pcisph": ", stopping at 0.1 % density error after 2 to 100 iterations",
-           "iisph": ", stopping at 0.1 % density error after 2 to 100 iterations",
-           "dfsph": ", stopping at 0.1 % density error after 2 to 100 iterations, with "
-                    "its divergence solver (0.1 %)"}
+SPlisHSPlasH in its 2D mode (`sim2D`), with its WCSPH, PCISPH, IISPH and DFSPH (the
+`solver` column): the column a = 0.5 m wide and 2a high as ours, at the same a/dx
+(particle radius r = dx/2), in a closed box 6a x 3a (ours: open top, 3a high walls; the
+water does not reach the top before the last tabulated point); its 2D cubic spline with
+support 4r = 2 dx (ours: cubic spline, h = 1.3 dx, support 2.6 dx); walls: Akinci et al.
+2012 boundary particles sampled on the box's edges (ours: Adami walls); rho0 = 1000, its
+standard viscosity 0.01 (ours: artificial viscosity alpha = 0.02); its CFL with factor 1.
+Its pressure solvers stop at 0.1 % density error after 2 to 100 iterations (DFSPH also
+runs its divergence solver, 0.1 %), with steps up to 5 ms. Its WCSPH gets our equation of
+state (stiffness rho0 c0^2 / 7, our c0 = 10 sqrt(2 g 2a), exponent 7) and our acoustic
+bound dt <= 0.25 (1.3 dx) / c0, since its CFL ignores the speed of sound; in 2D it lets
+particles through the floor all the same (as with its benchmark's stiffness 5e4: counted
+below). Its fluid starts 2r = dx from its boundary particles (its rest distance to them;
+closer, its pressure solvers blow the column apart in the first step); the case's geometry
+is taken from the initial fluid particles (walls half a spacing outside them, as in our
+scenes), so its effective back wall and floor sit r inside its box. Positions are read
+from its position buffer about every 0.005 s of simulated time, in the run's own process;
+the front and the column height are measured on them with the case's own functions.
+Timing: the steps only, the first counted at the mean cost of the others (as ours),
+without the time spent copying positions; the same thread count as ours (OpenMP)."""
 
 
 def _case(method: str) -> PeerCase:
     def run(res: float, threads: int, work: Path) -> RunRecord:
         return run_dam_break(method, res, threads, work)
 
-    text = SETUP.format(method=method.upper(), max_dt="" if method == "wcsph" else "5 ms",
-                        solver=_SOLVER[method])
-    return PeerCase("dam-break-2d", method, text, run, length=A_DAM)
+    return PeerCase("dam-break-2d", method, SETUP, run, length=A_DAM)
 
 
 SPLISHSPLASH = Peer(
