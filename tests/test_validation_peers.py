@@ -170,9 +170,9 @@ def test_pysph_particle_files_are_read_back(tmp_path):
 
 def test_pysph_command_sets_the_case(tmp_path):
     cmd, dx, tf = pysph_cases.dam_break_command(["py"], 20, 2, tmp_path)
-    assert dx == 0.05 and cmd[cmd.index("--dx") + 1] == repr(0.05)
-    # the case's end: 1.02 x the last tabulated T, in the peer's column width a = 1 m
-    assert tf == pytest.approx(1.02 * 3.33 / math.sqrt(2 * G / 1.0), rel=1e-12)
+    assert dx == 0.025 and cmd[cmd.index("--dx") + 1] == repr(0.025)
+    # the case's end: 1.02 x the last tabulated T, for our column width a = 0.5 m
+    assert tf == pytest.approx(1.02 * 3.33 / math.sqrt(2 * G / 0.5), rel=1e-12)
     assert "--openmp" in cmd
     with pytest.raises(PeerError, match="whole a/dx"):
         pysph_cases.dam_break_command(["py"], 12.5, 1, tmp_path)
@@ -307,12 +307,12 @@ def test_real_pysph_dam_break(tmp_path):
     # the configured column: a/dx = 10 by 2a/dx = 20 particles, n^2 = 2 exactly
     assert rec.n_fluid == 200
     assert rec.params["n_squared"] == pytest.approx(2.0, abs=1e-9)
-    assert rec.params["column_width"] == pytest.approx(1.0, abs=1e-9)
-    assert rec.sim_time == pytest.approx(pysph_cases.end_time(1.0, G), rel=0.01)
+    assert rec.params["column_width"] == pytest.approx(0.5, abs=1e-9)
+    assert rec.sim_time == pytest.approx(pysph_cases.end_time(0.5, G), rel=0.01)
     assert 0 < rec.wall_time <= rec.params["process_s"]
     # the front of any SPH column collapse is within 25 % of the experiment (PySPH's own
-    # comparison: 9-13 % ahead); normalising by the wrong width (our a = 0.5 m) would
-    # put it 50 % or more off
+    # comparison: 9-13 % ahead); one normalised by twice the width would be 100 % ahead,
+    # one that never left the wall 55 % behind
     assert rec.metrics["front_mean_rel_dev"] < 0.25
 
 

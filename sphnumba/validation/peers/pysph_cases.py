@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...scene.cases import A_DAM
 from ..cases.dam_break import end_time
 from ..runner import RunRecord
 from . import pysph_tools as pysph
@@ -15,9 +16,9 @@ from .measure import dam_break_from_frames
 
 SCRIPT = Path(__file__).with_name("pysph_dam_break_2d.py")
 G = 9.81
-A_PEER = 1.0  # PySPH's column width [m] (ours is 0.5 m: the case is measured in Z = x / a)
-# the example's constants (pysph/examples/dam_break_2d.py), for its time step estimate
-HDX, C0 = 1.3, 10.0 * math.sqrt(2 * 9.81 * 2.0)
+A_PEER = A_DAM  # the column width [m] set by pysph_dam_break_2d.py, as ours
+# the example's hdx and c0 = 10 sqrt(2 g 2a), for its time step estimate
+HDX, C0 = 1.3, 10.0 * math.sqrt(2 * 9.81 * 2 * A_PEER)
 FRAME = 0.005  # s between particle files, about (ours are sampled every 0.005 s)
 
 
@@ -103,18 +104,18 @@ density (Ferrari), PEC integrator with an adaptive time step; walls: 4 layers of
 boundary particles (density by continuity from the fluid, Tait pressure with the
 Hughes-Graham correction), with the artificial viscosity acting against them as against
 fluid (ours: Adami walls). Run through `sphnumba/validation/peers/pysph_dam_break_2d.py`,
-which changes three things of the example and nothing else: (1) the particle mass and
+which sets the example to our case and changes nothing else: (1) the particle mass and
 smoothing length follow `--dx` (the example keeps those of its default dx = 0.03 whatever
-`--dx` says), (2) the column is a/dx by 2a/dx particles, a = 1 m, so n^2 = 2 exactly (the
-example's block has one more row and column: n^2 = 1.97 at dx = 0.03), (3) the tank is 6a
-long as ours (the example's 4 m tank ends before the last two tabulated front points). Our
-column is a = 0.5 m: the case is compared in Z = x/a and T = t sqrt(2g/a), and resolutions
-are a/dx for both. The peer runs to the same T (t = 0.767 s), writing particle files about
-every 0.005 s (`--pfreq`); the front and the column height are measured on them with the
-case's own functions, walls and floor at half a spacing outside the first particles as in
-our scenes. Timing: the steps only (PySPH's `Run took` minus its profiler's initial force
-evaluation and output dumps), on the same number of OpenMP threads as sphnumba's Numba
-threads."""
+`--dx` says), (2) the column is ours, a = 0.5 m wide, a/dx by 2a/dx particles, so n^2 = 2
+exactly (the example's 1 m x 2 m block has one more row and column: n^2 = 1.97 at dx =
+0.03), with the example's c0 formula for it, (3) the tank is ours, 6a long and 3a high
+(the example's 4 m tank ends before the last two tabulated front points); its walls are
+closed at the top (ours: open). Same a/dx, same end time (T = 3.4). PySPH writes particle
+files about every 0.005 s (`--pfreq`); the front and the column height are measured on
+them with the case's own functions, walls and floor half a spacing outside the first
+particles as in our scenes. Timing: the steps only (PySPH's `Run took` minus its
+profiler's initial force evaluation and output dumps), on the same number of OpenMP
+threads as sphnumba's Numba threads."""
 
 PYSPH = Peer(
     name="pysph",

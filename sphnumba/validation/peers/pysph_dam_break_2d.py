@@ -10,11 +10,13 @@ stepping stay PySPH's):
 * ``--dx``: the example builds its particles with the particle mass and smoothing length
   of its default dx = 0.03 (module constants), whatever ``--dx`` says; here both follow
   ``--dx`` (m = rho0 dx^2, h = hdx dx).
-* the column: ``a / dx`` columns by ``2 a / dx`` rows on a lattice of spacing dx, a = 1 m
-  (the example's 1 m x 2 m block, made with ``int(L / dx) + 1`` points across its length,
-  is one spacing wider and higher than that: n^2 = 2 only approximately).
-* the tank: 6a long (the example's 4 m tank ends before the last tabulated front points
-  Z = 3.89 and 4.11), 4 m high, its base starting at the left wall x = 0 as in the example.
+* the column: ``a / dx`` columns by ``2 a / dx`` rows on a lattice of spacing dx, a = 0.5
+  m as in sphnumba's case (the example's 1 m x 2 m block, made with ``int(L / dx) + 1``
+  points across its length, is one spacing wider and higher: n^2 = 2 only approximately),
+  and the speed of sound c0 = 10 sqrt(2 g 2a) of that column (the example's formula).
+* the tank: 6a long and 3a high as sphnumba's (the example's 4 m tank ends before the
+  last tabulated front points Z = 3.89 and 4.11), its base starting at the left wall x = 0
+  as in the example.
 """
 
 import os
@@ -28,8 +30,8 @@ import numpy as np  # noqa: E402
 from pysph.examples import dam_break_2d as example  # noqa: E402
 from pysph.tools import geometry  # noqa: E402
 
-A = 1.0  # column width [m]
-TANK_LENGTH = 6 * A
+A = 0.5  # column width [m]
+TANK_LENGTH, TANK_HEIGHT = 6 * A, 3 * A
 
 
 def _block(dx, length, height, center):
@@ -41,7 +43,7 @@ def _block(dx, length, height, center):
 
 
 def _tank(dx, length, height, base_center, num_layers, **kw):
-    return geometry.get_2d_tank(dx=dx, length=TANK_LENGTH, height=height,
+    return geometry.get_2d_tank(dx=dx, length=TANK_LENGTH, height=TANK_HEIGHT,
                                 base_center=[0.5 * TANK_LENGTH, 0.0], num_layers=num_layers,
                                 **kw)
 
@@ -63,5 +65,9 @@ class MartinMoyceDamBreak(example.DamBreak2D):
 
 
 if __name__ == "__main__":
+    # read by the example when it builds its scheme, before the options are parsed
+    example.fluid_column_width, example.fluid_column_height = A, 2 * A
+    example.vref = np.sqrt(2 * example.g * 2 * A)
+    example.co = 10.0 * example.vref
     app = MartinMoyceDamBreak()
     app.run()
