@@ -14,11 +14,13 @@ import math
 from ..loops.elementwise import make_add_scalar_body
 from ..loops.iisph import make_iisph_predict_body, make_iisph_solve_body
 from .incompressible import IncompressibleSolver
+from .pcisph import worst_mode_ratio
 
 
 class IISPH(IncompressibleSolver):
     """IISPH: options max_error (mean compression, default 0.1 %), max_iterations (100),
-    min_iterations (2), omega (Jacobi relaxation; default 0.5 in 2D, 0.25 in 3D),
+    min_iterations (2), omega (Jacobi relaxation; default min(0.5, 1.5 / R), R the worst
+    lattice mode's response: 0.5 in 2D and 0.31 in 3D at h = 1.3 dx),
     warm_start (factor on the last step's pressure, 0.5 as in Ihmsen et al.),
     relaxation (gamma in (0, 1]: the fraction of the present density deviation one step
     removes, Asai et al. 2012; default 0.3; 1 is the classic IISPH source),
@@ -36,9 +38,13 @@ class IISPH(IncompressibleSolver):
     # the default): hydrostatic mirroring with relaxation 0.3 kept kinetic energy at
     # 3e-4 J and the floor within 0.7 %; either change alone left 0.04-4 J and -33..+15 %
     wall_model = "hydrostatic_mirror"
-    # omega None: 0.5 in 2D (Ihmsen et al.), 0.25 in 3D, where h = 1.3 dx gives ~74
-    # neighbours and the relaxed Jacobi sweep with 0.5 diverged in the first steps of the
-    # 3D dam break (0.25 and 0.1 converged)
+    # omega None: min(0.5, 1.5 / R) with R the worst pressure mode's response on the full
+    # lattice (``worst_mode_ratio``): on that lattice a_ii = -dt^2 m^2/rho^2 sum|gradW|^2
+    # and the mode p_i = cos(k.x_i) is an eigenvector of A with eigenvalue
+    # -dt^2 m^2/rho^2 |sum_j gradW_ij sin(k.r_ij)|^2, so one Jacobi sweep multiplies it
+    # by 1 - omega R(k); 1.5 / R damps the worst by -0.5 per sweep. Cubic spline, h = 1.3
+    # dx: 0.5 in 2D (Ihmsen et al.'s value; R = 2.88), 0.31 in 3D (R = 4.91), where 0.5
+    # diverged in the first steps of the 3D dam break (above 2 / R = 0.41)
     defaults = {**IncompressibleSolver.defaults, "omega": None, "warm_start": 0.5,
                 "relaxation": 0.3, "neighbour_list": True}
 
@@ -66,7 +72,9 @@ class IISPH(IncompressibleSolver):
     def __init__(self, sim, **options):
         super().__init__(sim, **options)
         if self.options["omega"] is None:
-            self.options["omega"] = 0.5 if sim.dim == 2 else 0.25
+            sc = sim.scene
+            r = worst_mode_ratio(sc.kernel, sim.dim, sc.h_factor)
+            self.options["omega"] = min(0.5, 1.5 / r)
         feat = self._features()
         key = (feat["dim"], feat["dtype"], feat["kernel"], self.walk, feat["has_boundary"])
         relax = float(self.options["relaxation"])
