@@ -19,10 +19,21 @@ from sphnumba.bench import bench_one, machine, table
 HERE = Path(__file__).parent
 
 
-def peer_splishsplash(method: str, threads: int, stop_at: float) -> dict | None:
-    """SPlisHSPlasH on its dam break (32 768 particles), or None if it cannot run here."""
+#: SPlisHSPlasH's particle radius for its dam break's fluid count (its cube of 1 m on a
+#: lattice of spacing 2 r)
+PEER_RADIUS = {32768: 0.015, 117649: 0.01}
+
+
+def peer_splishsplash(method: str, threads: int, stop_at: float,
+                      n_fluid: int = 32768) -> dict | None:
+    """SPlisHSPlasH on its dam break (32 768 or 117 649 fluid particles), or None if it
+    cannot run here."""
+    if n_fluid not in PEER_RADIUS:
+        raise ValueError(f"SPlisHSPlasH's dam break is set up for {sorted(PEER_RADIUS)} "
+                         f"fluid particles here, not {n_fluid}")
     cmd = [sys.executable, str(HERE / "peers" / "splishsplash_dambreak.py"), "--method", method,
-           "--radius", "0.015", "--stop-at", str(stop_at), "--threads", str(threads), "--quiet"]
+           "--radius", str(PEER_RADIUS[n_fluid]), "--stop-at", str(stop_at), "--threads",
+           str(threads), "--quiet"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         print(f"SPlisHSPlasH not measured: {res.stderr.strip()[-300:]}", file=sys.stderr)

@@ -12,6 +12,7 @@ frames), wall time.
 from __future__ import annotations
 
 import argparse
+import itertools
 import time
 
 import numpy as np
@@ -32,23 +33,27 @@ def main(argv=None) -> None:
     ap.add_argument("--backend", default="cpu")
     ap.add_argument("--relaxation", type=float, nargs="*", default=[None],
                     help="IISPH relaxation values to compare (default: the solver's)")
+    ap.add_argument("--warm-start", type=float, nargs="*", default=[None],
+                    help="IISPH warm-start factors to compare (default: the solver's)")
     ap.add_argument("--dx", type=float, default=0.025)
     a = ap.parse_args(argv)
-    print("| solver | relaxation | setting | floor - 1 | fitted bottom - 1 | kinetic energy "
-          "[J] | max speed [m/s] | mean compression | wall [s] |")
-    print("|---|---|---|---|---|---|---|---|---|")
-    for relax in a.relaxation:
+    print("| solver | relaxation | warm start | setting | floor - 1 | fitted bottom - 1 | "
+          "kinetic energy [J] | max speed [m/s] | mean compression | wall [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for relax, warm, (label, kw) in itertools.product(a.relaxation, a.warm_start, SETTINGS):
         opts = {} if relax is None else {"relaxation": relax}
-        for label, kw in SETTINGS:
-            t0 = time.perf_counter()
-            r = run_hydrostatic(2, dx=a.dx, t_end=2.0, window=0.5, solver=a.solver,
-                                backend=a.backend, solver_options=opts or None, **kw)
-            wall = time.perf_counter() - t0
-            ref = r["p_bottom_ref"]
-            print(f"| {a.solver} | {relax if relax is not None else 'default'} | {label} | "
-                  f"{r['p_floor'] / ref - 1:+.2%} | {r['p_bottom'] / ref - 1:+.2%} | "
-                  f"{r['ke']:.2g} | {r['vmax']:.3f} | {r['density_err_mean']:.3%} | "
-                  f"{wall:.0f} |", flush=True)
+        if warm is not None:
+            opts["warm_start"] = warm
+        t0 = time.perf_counter()
+        r = run_hydrostatic(2, dx=a.dx, t_end=2.0, window=0.5, solver=a.solver,
+                            backend=a.backend, solver_options=opts or None, **kw)
+        wall = time.perf_counter() - t0
+        ref = r["p_bottom_ref"]
+        print(f"| {a.solver} | {relax if relax is not None else 'default'} | "
+              f"{warm if warm is not None else 'default'} | {label} | "
+              f"{r['p_floor'] / ref - 1:+.2%} | {r['p_bottom'] / ref - 1:+.2%} | "
+              f"{r['ke']:.2g} | {r['vmax']:.3f} | {r['density_err_mean']:.3%} | "
+              f"{wall:.0f} |", flush=True)
 
 
 if __name__ == "__main__":
