@@ -25,11 +25,12 @@ validate() {  # case, seconds
   echo "validate $1 exit $?"; tail -12 "$OUT/validate-$1.txt"
 }
 if [ "$what" = a ]; then
-  timeout 230 python -m pytest -q -m "cuda or gpu" tests/test_cuda_backend.py -rA --tb=short \
+  timeout 200 python -m pytest -q -m "cuda or gpu" tests/test_cuda_backend.py -rA --tb=short \
     -k "implicit or tank or fifty" -p no:cacheprovider > "$OUT/gpu_tests_a.txt" 2>&1
   grep -E "^(PASSED|FAILED|ERROR)|passed|failed" "$OUT/gpu_tests_a.txt" | tail -20
-  timeout 160 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e6 \
-    --solver iisph iisph:neighbour_list=false wcsph --warmup 0.02 --backend cuda --steps 10 \
+  timeout 170 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e6 \
+    --solver iisph iisph:neighbour_list=false wcsph wcsph:neighbour_list=true \
+    --warmup 0.02 --backend cuda --steps 10 \
     --json "$OUT/bench_solvers_cuda.json" > "$OUT/bench_solvers.txt" 2>&1
   tail -8 "$OUT/bench_solvers.txt"
   timeout $(( $(left) - 10 )) python -m sphnumba.cli bench --tables --scenes 3 1 2 4 \

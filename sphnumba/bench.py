@@ -145,9 +145,10 @@ def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str 
     be.synchronize()
     timer = PhaseTimer(be)
     sim.phase_timer = timer
+    phase_its = []
     for _ in range(max(3, steps // 2)):
         timer.start()
-        sim.step()
+        phase_its.append(sim.step().get("iterations", 0))
         timer.stop()
     sim.phase_timer = None
     ms = 1e3 * float(np.median(walls))
@@ -163,8 +164,9 @@ def bench_one(case: str, n_target: float, backend: str = "cpu", neighbours: str 
         "t_start": sim.t - sum(dts), "iterations": float(np.median(its)),
         "dt": float(np.median(dts)),
         "ms_per_sim_s": 1e3 * float(np.sum(walls)) / float(np.sum(dts)),
-        "ms_per_iteration": (phases.get("pressure", 0.0) / float(np.median(its))
-                             if np.median(its) > 0 else None),
+        # the phase-timed steps come after the timed ones: their own iteration count
+        "ms_per_iteration": (phases.get("pressure", 0.0) / float(np.median(phase_its))
+                             if np.median(phase_its) > 0 else None),
         "sort_share": sort_ms / max(sum(phases.values()), 1e-12),
         "first_step_s": first, "setup_s": setup,
         "bytes_per_particle": (None if mem0 is None or mem1 is None

@@ -1,6 +1,6 @@
 """Per-step neighbour lists (sphnumba.neighbours.lists): exactly the brute-force
-neighbour sets in both layouts, growth past the capacity, and IISPH walking the lists
-gives the cells' result bit for bit (same terms, same order)."""
+neighbour sets in both layouts, growth past the capacity, and IISPH and WCSPH walking
+the lists give the cells' result bit for bit (same terms, same order)."""
 
 import numpy as np
 import pytest
@@ -62,22 +62,26 @@ def test_lattice_neighbour_count():
     assert lattice_neighbours(3, 1.5) == 1 + 6 + 12  # centre, faces, edges (sqrt 2 < 1.5)
 
 
-@pytest.mark.parametrize("case, dim", [("dam-break-2d", 2), ("thesis-01", 3)])
-def test_iisph_on_lists_equals_iisph_on_cells_bit_for_bit(case, dim):
+@pytest.mark.parametrize("solver, case, dim", [("iisph", "dam-break-2d", 2),
+                                               ("iisph", "thesis-01", 3),
+                                               ("wcsph", "thesis-01", 3)])
+def test_solver_on_lists_equals_solver_on_cells_bit_for_bit(solver, case, dim):
     sc = s.make_case(case, dx=0.05 if dim == 2 else 0.06)
     runs = {}
     for nl in (False, True):
-        sim = s.Simulation(sc, solver="iisph", dtype="float64",
+        sim = s.Simulation(sc, solver=solver, dtype="float64",
                            solver_options={"neighbour_list": nl})
         for _ in range(8):
             sim.step()
         runs[nl] = sim.fields()
-        assert sim.diagnostics["iterations"] >= 2
+        if solver == "iisph":
+            assert sim.diagnostics["iterations"] >= 2
     for k in ("pos", "vel", "p", "rho"):
         np.testing.assert_array_equal(runs[True][k], runs[False][k], err_msg=k)
 
 
-def test_neighbour_list_option_is_checked():
+@pytest.mark.parametrize("solver", ["iisph", "wcsph"])
+def test_neighbour_list_option_is_checked(solver):
     sc = s.make_case("dam-break-2d", dx=0.1)
-    with pytest.raises(ValueError, match="neighbour_list must be True or False"):
-        s.Simulation(sc, solver="iisph", solver_options={"neighbour_list": "yes"})
+    with pytest.raises(ValueError, match="neighbour_list must be True, False or None"):
+        s.Simulation(sc, solver=solver, solver_options={"neighbour_list": "yes"})

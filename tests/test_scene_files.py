@@ -213,7 +213,7 @@ ERRORS = [
     (("run", "rebuild_every"), 3, "run.rebuild_every", "run.skin > 0"),
     (("run", "reorder_every"), -1, "run.reorder_every", ">= 0"),
     (("run", "solver_options"), {"tolerance": 0.01}, "run.solver_options.tolerance",
-     "takes: no options"),
+     "takes: neighbour_list"),
     (("run", "output", "format"), "xdmf", "run.output.format", "'hdf5'"),
     (("run", "output", "every"), 0.0, "run.output.every", "> 0"),
     (("name",), "x" * 5000, "name", "at most 1000"),

@@ -87,7 +87,7 @@ def test_scene_without_vortex_compiles_no_vortex_code():
     sc = s.make_case("dam-break-2d", dx=0.1)
     sim = s.Simulation(sc)
     fl = sc.fluid
-    args = (2, np.float64, sc.kernel, sim.neigh.kind, True, True, fl.alpha > 0, fl.nu > 0,
+    args = (2, np.float64, sc.kernel, sim.solver.walk, True, True, fl.alpha > 0, fl.nu > 0,
             fl.wall_alpha_value > 0, "adami")
     plain = sim.be.compile_body(make_forces_body(*args, vortex=False))
     assert sim.solver.forces is plain

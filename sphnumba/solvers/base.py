@@ -41,13 +41,19 @@ class Solver:
             raise ValueError(f"solver {self.name!r} has no option(s) {unknown}; "
                              f"its options are: {allowed}")
         self.options = {**self.defaults, **options}
+        nl = self.options.get("neighbour_list", False)
+        if nl is not None and not isinstance(nl, bool):
+            raise ValueError(f"neighbour_list must be True, False or None (the solver's "
+                             f"choice for the backend), got {nl!r}")
         self.validate_options(self.options)
         self.sim = sim
         self._scratch: dict[str, tuple[bool, object]] = {}
         #: per-step neighbour lists that the solver's own bodies walk (a solver with the
         #: option ``neighbour_list`` on), or None: they walk the grid's cells
         self.lists = None
-        if self.options.get("neighbour_list"):
+        if nl is None:
+            nl = self.options["neighbour_list"] = self.lists_by_default(sim.backend)
+        if nl:
             from ..neighbours.lists import NeighbourLists
 
             self.lists = NeighbourLists(sim)
@@ -55,6 +61,12 @@ class Solver:
     @classmethod
     def validate_options(cls, options: dict) -> None:
         """Raise ValueError naming a bad option value (subclasses extend)."""
+
+    @staticmethod
+    def lists_by_default(backend: str) -> bool:
+        """Whether ``neighbour_list=None`` means lists on ``backend`` (a solver that
+        offers the option overrides this with what was measured for it)."""
+        return False
 
     # -- per-particle scratch arrays ---------------------------------------------------
     def add_scratch(self, name: str, vector: bool = False, dtype=None):

@@ -65,9 +65,6 @@ class IISPH(IncompressibleSolver):
             raise ValueError(f"relaxation (fraction of the density deviation removed per "
                              f"step) must lie in (0, 1], got {g!r}; 1 is the classic IISPH "
                              "source, 0.3 the default")
-        if not isinstance(options["neighbour_list"], bool):
-            raise ValueError(f"neighbour_list must be True or False, got "
-                             f"{options['neighbour_list']!r}")
 
     def __init__(self, sim, **options):
         super().__init__(sim, **options)

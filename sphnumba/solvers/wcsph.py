@@ -8,10 +8,20 @@ from .base import Solver
 
 
 class WCSPH(Solver):
-    """WCSPH pressure: the Tait equation of state, no iteration."""
+    """WCSPH pressure: the Tait equation of state, no iteration. Option neighbour_list:
+    density and forces walk a neighbour list built each step instead of the cells (the
+    same sums in the same order); None (default): on for the CPU backend, off on CUDA."""
 
     name = "wcsph"
     acoustic_cfl = True
+    defaults = {"neighbour_list": None}
+
+    @staticmethod
+    def lists_by_default(backend: str) -> bool:
+        """Lists on the CPU, where they made the step 1.25x (2D, 100k) to 1.4x (3D,
+        32k and 250k) faster (docs/performance.md, session 5); the cells on the GPU until
+        the list build is measured on a card."""
+        return backend == "cpu"
 
     def __init__(self, sim, **options):
         super().__init__(sim, **options)
@@ -24,12 +34,12 @@ class WCSPH(Solver):
         """Density, pressure and forces for the current positions."""
         s = self.sim
         f = s.fluid
-        grid = self.grid_args
+        grid, walls = self.walk_grid_args, self.walk_boundary_args
         self.density_pass()
         s._mark("density")
         self.update_wall_pressure(self.wall_pressure)
         s._mark("wall_pressure")
         self.forces(f.n, s.prm, f["pos"], f["vel"], f["rho"], f["p"], f["m"], f["acc"], *grid,
-                    *s.wall_args, s.walls["pr2"])
+                    *walls, s.walls["pr2"])
         s._mark("forces")
         return {}

@@ -37,7 +37,12 @@ Measured over the frames of the last part of the run (2D: t = 1.5 .. 2 s; 3D: 0.
 - profile: RMS error of the time-averaged particle pressures against p_b - rho0 g y,
   over rho0 g H, over all particles and over the interior (2h above the floor to 3h
   below the surface);
-- density: RMS of rho / rho_ref(y) - 1 over the interior particles, per frame;
+- density: RMS of rho / rho_ref(y) - 1 over the interior particles, per frame, with
+  rho_ref the Tait equation's hydrostatic density for WCSPH and rho0 for PCISPH and
+  IISPH (which hold the density at rho0 within their max_error, the tolerance checked
+  for them);
+- compression: mean over all fluid particles of max(0, rho/rho0 - 1), per frame, checked
+  for PCISPH and IISPH against their own bound;
 - velocity noise: RMS particle speed over sqrt(g H), per frame; kinetic energy over the
   potential energy m g H / 2 of the column.
 """
@@ -48,11 +53,25 @@ BASIS_PRESSURE = (
 BASIS_DENSITY = (
     "the density change that shifts the pressure by 1 % of rho0 g H under the Tait "
     "equation: 0.01 g H / c0^2 with c0 = 10 sqrt(2 g H), the same 1 % budget as the "
-    "pressure (weakly compressible solvers; a solver with its own density tolerance "
-    "declares it in Metric.per_solver)")
+    "pressure (weakly compressible solvers); PCISPH and IISPH: their own density "
+    "tolerance (default max_error) against rho0")
 BASIS_VELOCITY = (
     "analytic reference 0; the water must stay two orders of magnitude below the "
     "velocity scale sqrt(g H) it would reach if released")
+
+
+#: the incompressible solvers' own density bound (their default max_error), on the mean
+#: compression mean(max(0, rho/rho0 - 1)): IISPH bounds that mean by 0.1 %, PCISPH the
+#: largest compression by 1 %, which bounds the mean too
+IMPLICIT_COMPRESSION_TOLERANCE = {"iisph": 1e-3, "pcisph": 1e-2}
+#: their RMS density error against rho0 is reported, not checked: a column held at a
+#: mean compression e grows it with depth (0 at the surface, ~2e at the floor), an RMS
+#: of ~1.15 e from the profile alone
+IMPLICIT_DENSITY_TOLERANCE = {"iisph": None, "pcisph": None}
+BASIS_COMPRESSION = (
+    "the solver's own accuracy control: IISPH stops when the mean compression is below "
+    "max_error (0.1 %), PCISPH when the largest is below 1 %; WCSPH has no such bound "
+    "(its density follows the Tait equation: see density_rms)")
 
 
 def _interior(y: np.ndarray, h: float) -> np.ndarray:
@@ -68,14 +87,19 @@ def _frame_numbers(sim, p_ref_b: float, g: float) -> dict:
     rho0 = sc.fluid.rho0
     inner = _interior(y, sc.h)
     slope, p_b = np.polyfit(y[inner], p[inner], 1)
-    rho_ref = hydrostatic_density(rho0, sim.c0, np.maximum(p_ref_b / (rho0 * g) - y, 0.0), g)
+    if sim.solver.acoustic_cfl:  # weakly compressible: the Tait equation's density
+        rho_ref = hydrostatic_density(rho0, sim.c0, np.maximum(p_ref_b / (rho0 * g) - y, 0.0),
+                                      g)
+    else:  # PCISPH and IISPH hold every particle at rho0 within their tolerance
+        rho_ref = np.full_like(y, rho0)
     w = sim.wall_fields()
     centre = (0.5 * WIDTH,) * (sc.dim - 1) + (0.0,)
     normal = (0.0,) * (sc.dim - 1) + (-1.0,)
     p_floor = wall_pressure_at(w["pos"], w["p"], centre, normal, sc.dx,
                                0.5 * WIDTH - 2 * sc.h, rho0 * np.asarray(sc.gravity))
     speed2 = np.sum(f["vel"] ** 2, axis=0)
-    return dict(p_bottom=float(p_b), p_floor=p_floor,
+    compression = float(np.mean(np.maximum(rho / rho0 - 1.0, 0.0)))
+    return dict(p_bottom=float(p_b), p_floor=p_floor, compression=compression,
                 density_rms=float(np.sqrt(np.mean((rho[inner] / rho_ref[inner] - 1) ** 2))),
                 u_rms=float(np.sqrt(np.mean(speed2))), ke=0.5 * float(np.sum(f["m"] * speed2)),
                 p=p, y=y)
@@ -104,7 +128,7 @@ def run_hydrostatic_case(dim: int, dx: float, t_end: float, window: float,
     sim.add_observer(sample, every_time=FRAME)
     wall = timed_run(sim, t_end)
     mean = {k: float(np.mean([fr[k] for fr in frames]))
-            for k in ("p_bottom", "p_floor", "density_rms", "u_rms", "ke")}
+            for k in ("p_bottom", "p_floor", "density_rms", "compression", "u_rms", "ke")}
     p_mean = np.mean([fr["p"] for fr in frames], axis=0)
     y_mean = np.mean([fr["y"] for fr in frames], axis=0)
     p_ref = np.maximum(p_ref_b - rho0 * g * y_mean, 0.0)
@@ -117,6 +141,7 @@ def run_hydrostatic_case(dim: int, dx: float, t_end: float, window: float,
                                    / (rho0 * g * H_TANK)),
         profile_l2=float(np.linalg.norm(p_mean - p_ref) / np.linalg.norm(p_ref)),
         density_rms=mean["density_rms"],
+        compression_mean=mean["compression"],
         velocity_noise=mean["u_rms"] / math.sqrt(g * H_TANK),
         ke_over_potential=mean["ke"] / potential,
     )
@@ -152,7 +177,8 @@ def _make(dim: int) -> Case:
     return Case(
         name=f"hydrostatic-{dim}d",
         title=f"Hydrostatic tank {dim}D: pressure, density and velocity at rest",
-        reference="analytic: p(y) = rho0 g (H - y), rho(y) from the Tait equation",
+        reference="analytic: p(y) = rho0 g (H - y); rho(y) from the Tait equation (WCSPH), "
+                  "rho0 (PCISPH, IISPH)",
         description=DESCRIPTION,
         length_name="H",
         length=H_TANK,
@@ -170,7 +196,10 @@ def _make(dim: int) -> Case:
             Metric("profile_l2", "pressure profile, L2 error / L2 norm of the reference"),
             Metric("density_rms", "density, RMS relative error, interior",
                    tolerance=0.01 * 9.81 * H_TANK / c0**2, basis=BASIS_DENSITY,
-                   min_resolution=resolved),
+                   min_resolution=resolved, per_solver=IMPLICIT_DENSITY_TOLERANCE),
+            Metric("compression_mean", "mean compression mean(max(0, rho/rho0 - 1)), all "
+                   "fluid particles", per_solver=IMPLICIT_COMPRESSION_TOLERANCE,
+                   basis=BASIS_COMPRESSION),
             Metric("velocity_noise", "velocity noise u_rms / sqrt(g H)", tolerance=0.01,
                    basis=BASIS_VELOCITY),
             Metric("ke_over_potential", "kinetic over potential energy"),
