@@ -3,7 +3,8 @@ times a step (host code; the build body is ``sphnumba.loops.neighbour_list``).
 
 The lists have a fixed capacity K per particle (no prefix sum, no reallocation in a
 normal step); K starts at 1.5 times the neighbour count of a particle inside a full
-lattice and grows by a quarter over the largest count whenever a build finds more.
+lattice (half that for the boundary list) and grows by a quarter over the largest count
+whenever a build finds more.
 Reading that largest count is the one small copy a build makes.
 """
 
@@ -46,7 +47,9 @@ class NeighbourLists:
         support = math.sqrt(float(sim.prm_host[P.SUPPORT2])) / sim.scene.dx
         k = int(1.5 * lattice_neighbours(sim.dim, support)) + 1
         self.k_fluid = k
-        self.k_wall = k if sim.n_wall > 0 else 1
+        # a particle at a wall has the wall on one side: about half a neighbourhood of
+        # boundary particles at most (the build grows K where a corner has more)
+        self.k_wall = max(8, k // 2) if sim.n_wall > 0 else 1
         self.builds = 0
         self.grown = 0
         self.max_fluid = 0
