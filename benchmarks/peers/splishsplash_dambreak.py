@@ -63,6 +63,7 @@ from sphnumba.validation.peers.splishsplash_tools import (
     BOUNDARIES,
     METHODS,
     child_env,
+    configuration,
     cube_obj_text,
     env_ready,
     parse_summary,
@@ -122,30 +123,7 @@ def ensure_environment(args: argparse.Namespace) -> None:
 def make_scene(method: str, radius: float, boundary: str, obj_name: str) -> dict:
     max_dt = 0.0005 if method == "wcsph" else 0.005
     return {
-        "Configuration": {
-            "particleRadius": radius,
-            "density0": 1000,
-            "simulationMethod": METHODS[method],
-            "gravitation": [0, -9.81, 0],
-            "timeStepSize": max_dt,
-            "cflMethod": 1,
-            "cflFactor": 1,
-            "cflMaxTimeStepSize": max_dt,
-            "minIterations": 2,
-            "maxIterations": 100,
-            "maxError": 0.1,  # percent
-            "maxIterationsV": 100,
-            "maxErrorV": 0.1,
-            "enableDivergenceSolver": True,
-            "stiffness": 50000,
-            "exponent": 7,
-            "boundaryHandlingMethod": BOUNDARIES[boundary],
-            "enablePartioExport": False,
-            "enableVTKExport": False,
-            "enableRigidBodyExport": False,
-            "enableRigidBodyVTKExport": False,
-            "enableStateExport": False,
-        },
+        "Configuration": configuration(method, radius, max_dt, 50000, boundary),
         "Materials": [
             {
                 "id": "Fluid",

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .splishsplash_tools import METHODS, cube_obj_text
+from .splishsplash_tools import METHODS, configuration, cube_obj_text
 
 
 def scene(method: str, a: float, resolution: float, stiffness: float = 5e4,
@@ -44,31 +44,8 @@ def scene(method: str, a: float, resolution: float, stiffness: float = 5e4,
     if max_dt is None:
         max_dt = 0.0005 if method == "wcsph" else 0.005
     return {
-        "Configuration": {
-            "sim2D": True,
-            "particleRadius": r,
-            "density0": 1000,
-            "simulationMethod": METHODS[method],
-            "gravitation": [0, -9.81, 0],
-            "timeStepSize": max_dt,
-            "cflMethod": 1,
-            "cflFactor": 1,
-            "cflMaxTimeStepSize": max_dt,
-            "minIterations": 2,
-            "maxIterations": 100,
-            "maxError": 0.1,  # percent
-            "maxIterationsV": 100,
-            "maxErrorV": 0.1,
-            "enableDivergenceSolver": True,
-            "stiffness": stiffness,
-            "exponent": 7,
-            "boundaryHandlingMethod": 0,  # Akinci 2012 boundary particles
-            "enablePartioExport": False,
-            "enableVTKExport": False,
-            "enableRigidBodyExport": False,
-            "enableRigidBodyVTKExport": False,
-            "enableStateExport": False,
-        },
+        # Akinci 2012 boundary particles
+        "Configuration": configuration(method, r, max_dt, stiffness, "akinci", sim2d=True),
         "Materials": [{"id": "Fluid", "viscosityMethod": 1, "viscosity": 0.01,
                        "surfaceTensionMethod": 0}],
         "RigidBodies": [{

@@ -41,6 +41,40 @@ CUBE_TRIANGLES = [
 ]
 
 
+def configuration(method: str, radius: float, max_dt: float, stiffness: float,
+                  boundary: str, sim2d: bool = False) -> dict:
+    """The "Configuration" block of a SPlisHSPlasH scene file for our peer runs: particle
+    ``radius`` [m], ``method`` (``METHODS``), the 0.1 % density tolerance with 2 to 100
+    iterations, CFL method 1 with factor 1 up to ``max_dt`` [s], WCSPH ``stiffness`` [Pa]
+    and exponent 7, ``boundary`` handling (``BOUNDARIES``), every export off."""
+    conf = {"sim2D": True} if sim2d else {}
+    conf.update({
+        "particleRadius": radius,
+        "density0": 1000,
+        "simulationMethod": METHODS[method],
+        "gravitation": [0, -9.81, 0],
+        "timeStepSize": max_dt,
+        "cflMethod": 1,
+        "cflFactor": 1,
+        "cflMaxTimeStepSize": max_dt,
+        "minIterations": 2,
+        "maxIterations": 100,
+        "maxError": 0.1,  # percent
+        "maxIterationsV": 100,
+        "maxErrorV": 0.1,
+        "enableDivergenceSolver": True,
+        "stiffness": stiffness,
+        "exponent": 7,
+        "boundaryHandlingMethod": BOUNDARIES[boundary],
+        "enablePartioExport": False,
+        "enableVTKExport": False,
+        "enableRigidBodyExport": False,
+        "enableRigidBodyVTKExport": False,
+        "enableStateExport": False,
+    })
+    return conf
+
+
 def unavailable() -> str | None:
     """None when pysplishsplash and the system GL dispatcher are here, else why not and
     how to install them."""
