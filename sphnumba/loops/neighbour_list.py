@@ -39,11 +39,6 @@ def make_neighbour_list_body(dim: int, dtype: type, traversal: str, has_boundary
         raise ValueError("a neighbour list is built from a cell traversal, not from a list")
     t = make_traversal(traversal, dim, dtype, periodic)
     tb = make_traversal("ranges", dim, dtype, periodic)
-    load, cell_of, ncells, _, _, more, advance = t.unpack()
-    b_ncells, _, _, b_more, b_advance = tb.unpack()[2:]
-    first, who, b_first, b_who = t.first, t.who, tb.first, tb.who
-    delta = t.delta
-    wraps = bool(periodic)
     rows = layout == "list"
 
     @physics
@@ -59,47 +54,49 @@ def make_neighbour_list_body(dim: int, dtype: type, traversal: str, has_boundary
             return lst.shape[1]
         return lst.shape[0]
 
-    @physics
-    def build(i, prm, pos, gf, gi, rank, ca, cb, bpos, bca, bcb, nf, lf, nb, lb):
-        xi, yi, zi = load(pos, i)
-        cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
-        s2 = prm[P.SUPPORT2]
-        kf = capacity(lf)
-        c = 0
-        for k in range(ncells):
-            q, stop = first(i, k, cx, cy, cz, gi, rank, ca, cb)
-            while more(q, stop):
-                j = who(cb, i, q)
-                xj, yj, zj = load(pos, j)
-                dx = xi - xj
-                dy = yi - yj
-                dz = zi - zj
-                if wraps:
-                    dx, dy, dz = delta(dx, dy, dz, gf)
-                if dx * dx + dy * dy + dz * dz < s2:
-                    if c < kf:
-                        put(lf, i, c, j)
-                    c += 1
-                q = advance(cb, q)
-        nf[i] = c
-        c = 0
-        if has_boundary:
-            kb = capacity(lb)
-            for k in range(b_ncells):
-                q, stop = b_first(i, k, cx, cy, cz, gi, rank, bca, bcb)
-                while b_more(q, stop):
-                    j = b_who(bcb, i, q)
-                    xj, yj, zj = load(bpos, j)
+    def make_collect(tr):
+        """The walk over ``tr``'s cells around point (xi, yi, zi) in cell (cx, cy, cz),
+        storing into list ``lst`` the particles of ``pos`` within the support; returns
+        how many there are (more than the list holds, if so)."""
+        load, _, ncells, _, _, more, advance = tr.unpack()
+        first, who, delta = tr.first, tr.who, tr.delta
+        wraps = bool(periodic)
+
+        @physics
+        def collect(i, xi, yi, zi, cx, cy, cz, s2, pos, gf, gi, rank, ca, cb, lst):
+            kmax = capacity(lst)
+            c = 0
+            for k in range(ncells):
+                q, stop = first(i, k, cx, cy, cz, gi, rank, ca, cb)
+                while more(q, stop):
+                    j = who(cb, i, q)
+                    xj, yj, zj = load(pos, j)
                     dx = xi - xj
                     dy = yi - yj
                     dz = zi - zj
                     if wraps:
                         dx, dy, dz = delta(dx, dy, dz, gf)
                     if dx * dx + dy * dy + dz * dz < s2:
-                        if c < kb:
-                            put(lb, i, c, j)
+                        if c < kmax:
+                            put(lst, i, c, j)
                         c += 1
-                    q = b_advance(bcb, q)
+                    q = advance(cb, q)
+            return c
+
+        return collect
+
+    collect_fluid, collect_walls = make_collect(t), make_collect(tb)
+    load, cell_of = t.load, t.cell_of
+
+    @physics
+    def build(i, prm, pos, gf, gi, rank, ca, cb, bpos, bca, bcb, nf, lf, nb, lb):
+        xi, yi, zi = load(pos, i)
+        cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
+        s2 = prm[P.SUPPORT2]
+        nf[i] = collect_fluid(i, xi, yi, zi, cx, cy, cz, s2, pos, gf, gi, rank, ca, cb, lf)
+        c = 0
+        if has_boundary:
+            c = collect_walls(i, xi, yi, zi, cx, cy, cz, s2, bpos, gf, gi, rank, bca, bcb, lb)
         nb[i] = c
 
     return build
