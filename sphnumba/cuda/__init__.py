@@ -5,6 +5,11 @@ inside a step is the three-number statistics vector read by the host for the
 time step and the domain check. Under ``NUMBA_ENABLE_CUDASIM=1`` the same code
 runs in numba's CUDA simulator (loop bodies then run as CPU-compiled functions
 on the simulator's arrays).
+
+Every kernel is wrapped in a ``fast_launch.RawLauncher``: the hand-written ones below
+are launched as ``_kernel(blocks, threads, *args)``, the per-particle bodies of
+``compile_body`` as ``launch(n, *args)``; both take the cached-parameter launch of
+``fast_launch`` after a kernel's first launch with each argument signature.
 """
 
 from __future__ import annotations
@@ -18,8 +23,8 @@ from numba import config, from_dtype
 from .._skeleton import body_arguments, skeleton_source
 from ..loops.traversal import particle_cell
 from ..physics.integrate import kick_drift
-from . import fast_launch
 from ._compat import import_numba_cuda
+from .fast_launch import RawLauncher
 
 cuda = import_numba_cuda()
 
@@ -101,6 +106,7 @@ def write_slice(dst, start: int, host: np.ndarray) -> None:
             dst[a, start:start + k].copy_to_device(host[a])
 
 
+@RawLauncher
 @cuda.jit
 def _copy_prefix_vector(n, src, dst):
     k = cuda.grid(1)
@@ -109,6 +115,7 @@ def _copy_prefix_vector(n, src, dst):
             dst[a, k] = src[a, k]
 
 
+@RawLauncher
 @cuda.jit
 def _copy_prefix_scalar(n, src, dst):
     k = cuda.grid(1)
@@ -121,7 +128,7 @@ def copy_prefix(n, src, dst) -> None:
     if n <= 0:
         return
     kernel = _copy_prefix_vector if len(src.shape) == 2 else _copy_prefix_scalar
-    kernel[_blocks(n), TPB](n, src, dst)
+    kernel(_blocks(n), TPB, n, src, dst)
 
 
 def synchronize() -> None:
@@ -138,37 +145,18 @@ def _unwrap(a):
 
 
 class _Launcher:
-    """Calls a one-thread-per-particle kernel as ``launch(n, *args)``; after the first
-    launch, through ``fast_launch.FastLaunch`` where it applies."""
+    """Calls a one-thread-per-particle kernel as ``launch(n, *args)``, through a
+    ``RawLauncher`` (``raw``: the cached-parameter launch of each overload)."""
 
     def __init__(self, kernel, name: str):
         self.kernel = kernel
         self.__name__ = name
-        self._configured: dict[int, object] = {}
-        self._fast = None
-        self._try_fast = fast_launch.ENABLED and not SIMULATOR
+        self.raw = RawLauncher(kernel, name)
 
     def __call__(self, n, *args):
         if n <= 0:
             return
-        nb = _blocks(n)
-        if self._fast is not None and fast_launch.ENABLED:
-            try:
-                self._fast(nb, (n, *args))
-                return
-            except fast_launch.FastPathUnavailable:
-                self._fast = None
-                self._try_fast = False
-        k = self._configured.get(nb)
-        if k is None:
-            k = self._configured[nb] = self.kernel[nb, TPB]
-        k(n, *args)
-        if self._try_fast and fast_launch.ENABLED:
-            self._try_fast = False
-            try:
-                self._fast = fast_launch.FastLaunch(self.kernel, TPB)
-            except Exception:  # internals differ in this numba-cuda: keep the normal path
-                self._fast = None
+        self.raw.launch(_blocks(n), TPB, (n, *args))
 
 
 def kernel_function(body, name: str | None = None):
@@ -191,6 +179,7 @@ def compile_body(body, name: str | None = None):
     return _Launcher(cuda.jit(fastmath=FASTMATH)(fn), fn.__name__)
 
 
+@RawLauncher
 @cuda.jit
 def _fill(a, value):
     k = cuda.grid(1)
@@ -200,9 +189,10 @@ def _fill(a, value):
 
 def fill(a, value):
     """a[:] = value (1-D)."""
-    _fill[_blocks(a.shape[0]), TPB](a, value)
+    _fill(_blocks(a.shape[0]), TPB, a, value)
 
 
+@RawLauncher
 @cuda.jit
 def _bin(n, pos, gf, gi, rank, cell, local, counts):
     i = cuda.grid(1)
@@ -215,9 +205,10 @@ def _bin(n, pos, gf, gi, rank, cell, local, counts):
 def bin_particles(n, pos, gf, gi, rank, cell, local, counts):
     """Cell rank of each particle, its slot within the cell, count per cell (``counts``
     zero on entry). Slots within a cell come from atomics, so their order varies."""
-    _bin[_blocks(n), TPB](n, pos, gf, gi, rank, cell, local, counts)
+    _bin(_blocks(n), TPB, n, pos, gf, gi, rank, cell, local, counts)
 
 
+@RawLauncher
 @cuda.jit
 def _scan_block(src, dst, sums, n):
     sh = cuda.shared.array(SCAN_TPB, dtype=np.int32)
@@ -239,6 +230,7 @@ def _scan_block(src, dst, sums, n):
         sums[cuda.blockIdx.x] = sh[t]
 
 
+@RawLauncher
 @cuda.jit
 def _add_block_offsets(dst, offsets, n):
     i = cuda.grid(1)
@@ -260,10 +252,10 @@ def _scan_levels(n: int) -> tuple:
 def _scan(src, dst, n, levels, k):
     nb = _blocks(n, SCAN_TPB)
     sums, offsets = levels[k]
-    _scan_block[nb, SCAN_TPB](src, dst, sums, n)
+    _scan_block(nb, SCAN_TPB, src, dst, sums, n)
     if nb > 1:
         _scan(sums, offsets, nb, levels, k + 1)
-        _add_block_offsets[_blocks(n), TPB](dst, offsets, n)
+        _add_block_offsets(_blocks(n), TPB, dst, offsets, n)
 
 
 def exclusive_scan(counts, start):
@@ -272,6 +264,7 @@ def exclusive_scan(counts, start):
     _scan(counts, start, n, _scan_levels(n), 0)
 
 
+@RawLauncher
 @cuda.jit
 def _scatter(n, cell, local, start, order):
     i = cuda.grid(1)
@@ -281,9 +274,10 @@ def _scatter(n, cell, local, start, order):
 
 def scatter_order(n, cell, local, start, order):
     """order[k] = old index of the particle that goes to sorted slot k."""
-    _scatter[_blocks(n), TPB](n, cell, local, start, order)
+    _scatter(_blocks(n), TPB, n, cell, local, start, order)
 
 
+@RawLauncher
 @cuda.jit
 def _link(n, cell, head, nxt):
     i = cuda.grid(1)
@@ -294,9 +288,10 @@ def _link(n, cell, head, nxt):
 def build_linked_list(n, cell, head, nxt):
     """Per-cell linked lists built with atomic exchange (``head`` -1 on entry); list
     order varies from run to run."""
-    _link[_blocks(n), TPB](n, cell, head, nxt)
+    _link(_blocks(n), TPB, n, cell, head, nxt)
 
 
+@RawLauncher
 @cuda.jit
 def _permute_vector(n, order, src, dst):
     k = cuda.grid(1)
@@ -308,9 +303,10 @@ def _permute_vector(n, order, src, dst):
 
 def permute_vector(n, order, src, dst):
     """dst[:, k] = src[:, order[k]] for k < n (fields shaped (dim, n))."""
-    _permute_vector[_blocks(n), TPB](n, order, src, dst)
+    _permute_vector(_blocks(n), TPB, n, order, src, dst)
 
 
+@RawLauncher
 @cuda.jit
 def _permute_scalar(n, order, src, dst):
     k = cuda.grid(1)
@@ -320,7 +316,7 @@ def _permute_scalar(n, order, src, dst):
 
 def permute_scalar(n, order, src, dst):
     """dst[k] = src[order[k]] for k < n."""
-    _permute_scalar[_blocks(n), TPB](n, order, src, dst)
+    _permute_scalar(_blocks(n), TPB, n, order, src, dst)
 
 
 @cache
@@ -367,15 +363,15 @@ def _integrate_kernel(dtype):
             if sb[0] > zero:
                 cuda.atomic.add(stats, 2, sb[0])
 
-    return kernel
+    return RawLauncher(kernel, "integrate")
 
 
 def integrate(n, pos, vel, acc, dt, lo, hi, stats):
     """Symplectic Euler and the step statistics [max |v|^2, max |a|^2, particles outside
     [lo, hi) or NaN], as ``sphnumba.cpu.integrate``."""
-    _fill[1, TPB](stats, 0)
-    _integrate_kernel(np.dtype(pos.dtype).type)[_blocks(n), TPB](n, pos, vel, acc, dt, lo, hi,
-                                                                 stats)
+    _fill(1, TPB, stats, 0)
+    _integrate_kernel(np.dtype(pos.dtype).type)(_blocks(n), TPB, n, pos, vel, acc, dt, lo, hi,
+                                                stats)
 
 
 @cache
@@ -406,7 +402,7 @@ def _sum_max_kernel(dtype):
             cuda.atomic.add(out, 0, ss[0])
             cuda.atomic.max(out, 1, sm[0])
 
-    return kernel
+    return RawLauncher(kernel, "sum_and_max")
 
 
 @lru_cache(maxsize=4)
@@ -421,8 +417,8 @@ def sum_and_max(a, n) -> tuple[float, float]:
         return 0.0, 0.0
     dt = np.dtype(a.dtype).type
     out = _sum_max_buffer(dt)
-    _fill[1, TPB](out, 0)
-    _sum_max_kernel(dt)[_blocks(n), TPB](a, n, out)
+    _fill(1, TPB, out, 0)
+    _sum_max_kernel(dt)(_blocks(n), TPB, a, n, out)
     h = out.copy_to_host()
     return float(h[0]), float(h[1])
 
@@ -437,21 +433,21 @@ def raw_kernels(dtype) -> dict:
     vec = t.Array(f, 2, "C")
     sca = t.Array(f, 1, "C")
     return {
-        "fill_int": (_fill.py_func, (i32, t.int32)),
-        "fill_float": (_fill.py_func, (sca, f)),
-        "bin": (_bin.py_func, (t.int64, vec, sca, i32, i32, i32, i32, i32)),
-        "scan_block": (_scan_block.py_func, (i32, i32, i32, t.int64)),
-        "add_block_offsets": (_add_block_offsets.py_func, (i32, i32, t.int64)),
-        "scatter": (_scatter.py_func, (t.int64, i32, i32, i32, i32)),
-        "link": (_link.py_func, (t.int64, i32, i32, i32)),
-        "permute_vector": (_permute_vector.py_func, (t.int64, i32, vec, vec)),
-        "permute_scalar": (_permute_scalar.py_func, (t.int64, i32, sca, sca)),
-        "copy_prefix_vector": (_copy_prefix_vector.py_func, (t.int64, vec, vec)),
-        "copy_prefix_scalar": (_copy_prefix_scalar.py_func, (t.int64, sca, sca)),
-        "copy_prefix_int": (_copy_prefix_scalar.py_func, (t.int64, i32, i32)),
-        "integrate": (_integrate_kernel(np.dtype(dtype).type).py_func,
+        "fill_int": (_fill.kernel.py_func, (i32, t.int32)),
+        "fill_float": (_fill.kernel.py_func, (sca, f)),
+        "bin": (_bin.kernel.py_func, (t.int64, vec, sca, i32, i32, i32, i32, i32)),
+        "scan_block": (_scan_block.kernel.py_func, (i32, i32, i32, t.int64)),
+        "add_block_offsets": (_add_block_offsets.kernel.py_func, (i32, i32, t.int64)),
+        "scatter": (_scatter.kernel.py_func, (t.int64, i32, i32, i32, i32)),
+        "link": (_link.kernel.py_func, (t.int64, i32, i32, i32)),
+        "permute_vector": (_permute_vector.kernel.py_func, (t.int64, i32, vec, vec)),
+        "permute_scalar": (_permute_scalar.kernel.py_func, (t.int64, i32, sca, sca)),
+        "copy_prefix_vector": (_copy_prefix_vector.kernel.py_func, (t.int64, vec, vec)),
+        "copy_prefix_scalar": (_copy_prefix_scalar.kernel.py_func, (t.int64, sca, sca)),
+        "copy_prefix_int": (_copy_prefix_scalar.kernel.py_func, (t.int64, i32, i32)),
+        "integrate": (_integrate_kernel(np.dtype(dtype).type).kernel.py_func,
                       (t.int64, vec, vec, vec, f, sca, sca, sca)),
-        "sum_and_max": (_sum_max_kernel(np.dtype(dtype).type).py_func, (sca, t.int64, sca)),
+        "sum_and_max": (_sum_max_kernel(np.dtype(dtype).type).kernel.py_func, (sca, t.int64, sca)),
     }
 
 
@@ -470,10 +466,10 @@ def _permute_many_kernel(kinds: tuple[bool, ...]):
            "    j = cuda.grid(1)\n    if j < n:\n        o = order[j]\n" + "\n".join(body) + "\n")
     scope = {"cuda": cuda}
     exec(compile(src, "<sphnumba.cuda:permute_many>", "exec"), scope)
-    return cuda.jit(scope["permute_many"])
+    return RawLauncher(cuda.jit(scope["permute_many"]), "permute_many")
 
 
 def permute_fields(n, order, srcs, dsts, vector):
     """dst[..., k] = src[..., order[k]] for every (src, dst) pair, in one launch."""
     flat = [a for pair in zip(srcs, dsts, strict=True) for a in pair]
-    _permute_many_kernel(tuple(vector))[_blocks(n), TPB](n, order, *flat)
+    _permute_many_kernel(tuple(vector))(_blocks(n), TPB, n, order, *flat)
