@@ -121,6 +121,116 @@ def test_disabled_or_simulated_launches_go_through_numba(stand_in, monkeypatch):
     assert sim.fast_off and sim.fast == [] and sim.dispatched_calls == 3
 
 
+class _Array:
+    """Stands in for a device array of a given numba type."""
+
+    def __init__(self, ty, name):
+        self.ty, self.name = ty, name
+
+
+class _Overload:
+    """Stands in for a compiled numba-cuda kernel (``_Kernel``)."""
+
+    def __init__(self, argument_types, **flags):
+        from types import SimpleNamespace
+
+        self.argument_types = argument_types
+        self.debug = flags.get("debug", False)
+        self.extensions = flags.get("extensions", [])
+        self.launch_config_sensitive = False
+        self.cooperative = False
+        self._codelibrary = SimpleNamespace(get_cufunc=lambda: SimpleNamespace(kernel="cu"))
+        self.prepared: list = []
+
+    def _prepare_args(self, ty, val, stream, retr, params):
+        self.prepared.append(val.name)
+        params += ["ptr", val.name]
+
+
+@pytest.fixture
+def fast_stand_in():
+    """A real FastLaunch over a stand-in overload (int64, float32[::1], float32, int32,
+    float64), with its launches recorded instead of sent to a GPU."""
+    from types import SimpleNamespace
+
+    from numba.cuda import types
+    from numba.cuda.typing.typeof import Purpose, typeof
+
+    vec_c = types.Array(types.float32, 1, "C")
+    looked_up: list = []
+
+    def typeof_pyval(a):
+        looked_up.append(a)
+        return a.ty if isinstance(a, _Array) else typeof(a, Purpose.argument)
+
+    dispatcher = SimpleNamespace(targetoptions={}, typeof_pyval=typeof_pyval)
+    ov = _Overload((types.int64, vec_c, types.float32, types.int32, types.float64))
+    f = fast_launch.FastLaunch(dispatcher, ov)
+    launched: list = []
+    f._device_array = _Array
+    f._core = SimpleNamespace(launch=lambda stream, cfg, cu, *p: launched.append((cfg, p)))
+    arrays = {"C": _Array(vec_c, "x"), "A": _Array(types.Array(types.float32, 1, "A"), "y")}
+    return f, ov, arrays, launched, looked_up
+
+
+def test_fast_launch_takes_exactly_its_overloads_types(fast_stand_in):
+    f, ov, arr, launched, looked_up = fast_stand_in
+    x = arr["C"]
+    f(3, 128, (5, x, np.float32(1.5), np.int32(-2), 0.25))
+    f((2, 3), 64, (6, x, np.float32(2.5), np.int32(4), np.float64(1)))
+    assert len(launched) == 2
+    cfg, params = launched[0]
+    assert (cfg.grid, cfg.block) == ((3, 1, 1), (128, 1, 1))
+    assert launched[1][0].grid == (2, 3, 1)
+    assert params[1:3] == ("ptr", "x")
+    assert [p.value for i, p in enumerate(params) if i not in (1, 2)] == [5, 1.5, -2, 0.25]
+    assert ov.prepared == ["x"]  # the array's parameters are computed once
+    refused = [(5, x, 1.5, np.int32(1), 0.5),  # a Python float is float64, not float32
+               (5, x, np.float32(1), np.int64(1), 0.5),  # int64 for int32
+               (True, x, np.float32(1), np.int32(1), 0.5),  # a bool is no integer
+               (2**63, x, np.float32(1), np.int32(1), 0.5),  # numba types it uint64
+               (5, np.zeros(3, np.float32), np.float32(1), np.int32(1), 0.5),  # host array
+               (5, x, np.float32(1), np.int32(1)),  # one argument short
+               (5, arr["A"], np.float32(1), np.int32(1), 0.5),  # strided layout
+               (5, arr["A"], np.float32(1), np.int32(1), 0.5)]
+    for args in refused:
+        with pytest.raises(FastPathUnavailable):
+            f(1, 32, args)
+    assert len(launched) == 2
+    assert sum(a is arr["A"] for a in looked_up) == 1  # a refused array is checked once
+
+
+def test_fast_launch_checks_an_array_at_each_position():
+    from types import SimpleNamespace
+
+    from numba.cuda import types
+
+    vf, vi = types.Array(types.float32, 1, "C"), types.Array(types.int32, 1, "C")
+    dispatcher = SimpleNamespace(targetoptions={}, typeof_pyval=lambda a: a.ty)
+    f = fast_launch.FastLaunch(dispatcher, _Overload((vf, vi)))
+    f._device_array = _Array
+    launched: list = []
+    f._core = SimpleNamespace(launch=lambda stream, cfg, cu, *p: launched.append(p))
+    x, ix = _Array(vf, "x"), _Array(vi, "ix")
+    f(1, 32, (x, ix))
+    with pytest.raises(FastPathUnavailable):  # x passed the check at position 0 only
+        f(1, 32, (x, x))
+    assert launched == [("ptr", "x", "ptr", "ix")]
+
+
+@pytest.mark.parametrize("flags", [{"debug": True}, {"extensions": [object()]}])
+def test_fast_launch_refuses_debug_kernels_and_extensions(flags):
+    from types import SimpleNamespace
+
+    from numba.cuda import types
+
+    dispatcher = SimpleNamespace(targetoptions={}, typeof_pyval=None)
+    with pytest.raises(FastPathUnavailable):
+        fast_launch.FastLaunch(dispatcher, _Overload((types.int64,), **flags))
+    with pytest.raises(FastPathUnavailable, match="bool"):
+        fast_launch.FastLaunch(dispatcher, _Overload((types.boolean,)))
+
+
 # --- the backend's kernels through their launchers -------------------------------------
 
 def _be():

@@ -37,7 +37,7 @@ from numba import config
 
 ENABLED = os.environ.get("SPHNUMBA_FAST_LAUNCH", "1") != "0"
 SIMULATOR = bool(config.ENABLE_CUDASIM)
-_MAX_CACHED = 64  # arrays remembered per overload
+_MAX_CACHED = 64  # arrays remembered per overload and argument
 _MAX_OVERLOADS = 8  # fast launches kept per kernel
 _INT64 = (-(2**63), 2**63)
 _UINT64 = (2**63, 2**64)  # a Python int below 2**63 is typed int64
@@ -76,7 +76,8 @@ class FastLaunch:
         self._stream = driver._to_core_stream(0)
         self._device_array = DeviceNDArray
         self._configs: dict[tuple, object] = {}
-        self._arrays: dict[int, tuple] = {}
+        # per argument position (an array may be of the compiled type at one and not another)
+        self._arrays: tuple[dict[int, tuple], ...] = tuple({} for _ in self._types)
         conv, accept, int_range = [], [], []
         for ty in self._types:
             rng = None
@@ -115,27 +116,28 @@ class FastLaunch:
         return cfg
 
     def _array_params(self, k: int, a) -> list:
-        hit = self._arrays.get(id(a))
+        hit = self._arrays[k].get(id(a))
         if hit is None or hit[0]() is not a:
             hit = self._remember(k, a)
         if hit[1] is None:
-            raise FastPathUnavailable(f"argument {k}: {self._typeof(a)}, compiled for "
-                                      f"{self._types[k]}")
+            raise FastPathUnavailable(hit[2])
         return hit[1]
 
     def _remember(self, k: int, a) -> tuple:
         """Check a new array once against the compiled type (dtype, dimension, layout)
-        and keep its kernel parameters, or None for an array of another type."""
+        and keep its kernel parameters (None for an array of another type)."""
         if not isinstance(a, self._device_array):
             raise FastPathUnavailable(f"argument {k}: not a device array (numba-cuda copies "
                                       "host arrays)")
-        params: list | None = None
-        if self._typeof(a) == self._types[k]:
+        ty, params = self._typeof(a), None
+        if ty == self._types[k]:
             params = []
-            self.kernel._prepare_args(self._types[k], a, self._stream, [], params)
-        if len(self._arrays) >= _MAX_CACHED:
-            self._arrays.clear()
-        hit = self._arrays[id(a)] = (weakref.ref(a), params)
+            self.kernel._prepare_args(ty, a, self._stream, [], params)
+        seen = self._arrays[k]
+        if len(seen) >= _MAX_CACHED:
+            seen.clear()
+        hit = seen[id(a)] = (weakref.ref(a), params,
+                                     f"argument {k}: {ty}, compiled for {self._types[k]}")
         return hit
 
     def __call__(self, grid, block, args: tuple) -> None:
