@@ -115,14 +115,6 @@ class FastLaunch:
                                                               **coop)
         return cfg
 
-    def _array_params(self, k: int, a) -> list:
-        hit = self._arrays[k].get(id(a))
-        if hit is None or hit[0]() is not a:
-            hit = self._remember(k, a)
-        if hit[1] is None:
-            raise FastPathUnavailable(hit[2])
-        return hit[1]
-
     def _remember(self, k: int, a) -> tuple:
         """Check a new array once against the compiled type (dtype, dimension, layout)
         and keep its kernel parameters (None for an array of another type)."""
@@ -142,19 +134,26 @@ class FastLaunch:
 
     def __call__(self, grid, block, args: tuple) -> None:
         """Launch on ``grid`` blocks of ``block`` threads (ints or tuples) with ``args``."""
-        if len(args) != len(self._types):
-            raise FastPathUnavailable(f"{len(args)} arguments, compiled for {len(self._types)}")
+        types = self._types
+        if len(args) != len(types):
+            raise FastPathUnavailable(f"{len(args)} arguments, compiled for {len(types)}")
+        convs, accept, arrays = self._conv, self._accept, self._arrays
         params: list = []
         for k, a in enumerate(args):
-            conv = self._conv[k]
+            conv = convs[k]
             if conv is None:
-                params.extend(self._array_params(k, a))
+                hit = arrays[k].get(id(a))
+                if hit is None or hit[0]() is not a:
+                    hit = self._remember(k, a)
+                if hit[1] is None:
+                    raise FastPathUnavailable(hit[2])
+                params += hit[1]
                 continue
             t = type(a)
-            if t not in self._accept[k] or (t is int and not (
+            if t not in accept[k] or (t is int and not (
                     self._int_range[k][0] <= a < self._int_range[k][1])):
                 raise FastPathUnavailable(f"argument {k}: {t.__name__}, compiled for "
-                                          f"{self._types[k]}")
+                                          f"{types[k]}")
             params.append(conv(a))
         self._core.launch(self._stream, self._config(grid, block), self._cu, *params)
 
@@ -170,7 +169,8 @@ def launchers() -> list[RawLauncher]:
 class RawLauncher:
     """Launch a numba-cuda kernel as ``launcher(blocks, threads, *args)``: through a
     ``FastLaunch`` of one of its overloads where one takes the arguments, else through
-    numba-cuda's dispatch (which compiles a new overload if needed).
+    numba-cuda's dispatch (which compiles a new overload if needed). On the default
+    stream, without dynamic shared memory (static ``cuda.shared.array`` is fine).
 
     ``fast`` lists the fast launches (most recently used first); ``fast_calls`` and
     ``dispatched_calls`` count the launches each way; ``fast_off`` is True once the
