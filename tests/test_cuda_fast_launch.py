@@ -12,10 +12,12 @@ import os
 import numpy as np
 import pytest
 
-from sphnumba.cuda import fast_launch
+from sphnumba.cuda import cuda, fast_launch
 from sphnumba.cuda.fast_launch import FastPathUnavailable, RawLauncher
 
 SIM = os.environ.get("NUMBA_ENABLE_CUDASIM") == "1"
+# FastLaunch reads numba-cuda's driver-side modules, which the simulator replaces
+not_simulated = pytest.mark.skipif(SIM, reason="numba-cuda's internals under the simulator")
 
 
 # --- routing, against a stand-in dispatcher -------------------------------------------
@@ -173,6 +175,7 @@ def fast_stand_in():
     return f, ov, arrays, launched, looked_up
 
 
+@not_simulated
 def test_fast_launch_takes_exactly_its_overloads_types(fast_stand_in):
     f, ov, arr, launched, looked_up = fast_stand_in
     x = arr["C"]
@@ -200,6 +203,7 @@ def test_fast_launch_takes_exactly_its_overloads_types(fast_stand_in):
     assert sum(a is arr["A"] for a in looked_up) == 1  # a refused array is checked once
 
 
+@not_simulated
 def test_fast_launch_checks_an_array_at_each_position():
     from types import SimpleNamespace
 
@@ -218,6 +222,7 @@ def test_fast_launch_checks_an_array_at_each_position():
     assert launched == [("ptr", "x", "ptr", "ix")]
 
 
+@not_simulated
 @pytest.mark.parametrize("flags", [{"debug": True}, {"extensions": [object()]}])
 def test_fast_launch_refuses_debug_kernels_and_extensions(flags):
     from types import SimpleNamespace
@@ -314,18 +319,20 @@ def test_sum_and_max_matches_numpy(dtype, rng):
 
 
 def _check_routes(launcher):
-    """Under the simulator every launch goes through numba (no fast launch is built);
-    on a GPU each was launched at least once."""
-    assert launcher.dispatched_calls + launcher.fast_calls > 0
+    """Under the simulator every launch goes through numba (no fast launch is built); on
+    a GPU the repeated launches took the cached-parameter path (the results above came
+    from it)."""
+    assert launcher.dispatched_calls > 0
     if SIM:
         assert launcher.fast == [] and launcher.fast_calls == 0
+    elif fast_launch.ENABLED:
+        assert launcher.fast_calls > 0 and not launcher.fast_off
 
 
 # --- on a real GPU: the fast path is taken, and steps aside ----------------------------
 
 def _kernels():
     """Fresh kernels (no overload compiled yet) for one test."""
-    from sphnumba.cuda import cuda
 
     @cuda.jit
     def scale(n, a, x):
@@ -339,12 +346,12 @@ def _kernels():
         if i < n:
             dst[i] = src[i]
 
-    return cuda, scale, copy
+    return scale, copy
 
 
 @pytest.mark.gpu
 def test_two_overloads_both_take_the_fast_path():
-    cuda, scale, _ = _kernels()
+    scale, _ = _kernels()
     raw = RawLauncher(scale)
     ai = cuda.to_device(np.arange(50, dtype=np.int32))
     af = cuda.to_device(np.arange(50, dtype=np.float64))
@@ -361,11 +368,12 @@ def test_two_overloads_both_take_the_fast_path():
 
 @pytest.mark.gpu
 def test_a_strided_array_falls_back_then_gets_its_own_overload():
-    cuda, _, copy = _kernels()
+    _, copy = _kernels()
     raw = RawLauncher(copy)
     n = 40
     host = np.arange(2 * n, dtype=np.float64)
-    src, strided = cuda.to_device(host[:n]), cuda.to_device(host)[::2]
+    whole = cuda.to_device(host)
+    src, strided = cuda.to_device(host[:n]), whole[::2]
     dst = cuda.device_array(n, np.float64)
     raw(1, 64, n, src, dst)
     raw(1, 64, n, src, dst)
@@ -387,7 +395,7 @@ def test_a_strided_array_falls_back_then_gets_its_own_overload():
 
 @pytest.mark.gpu
 def test_switching_the_fast_path_off_dispatches_through_numba(monkeypatch):
-    cuda, scale, _ = _kernels()
+    scale, _ = _kernels()
     raw = RawLauncher(scale)
     a = cuda.to_device(np.ones(30, dtype=np.float32))
     raw(1, 32, 30, a, np.float32(3))
@@ -411,7 +419,6 @@ def test_steady_steps_launch_nothing_through_numba(solver):
     before = {id(r): (r, r.dispatched_calls) for r in fast_launch.launchers()}
     for _ in range(3):
         sim.step()
-    slow = [r.__name__ for r, k in before.values() if r.dispatched_calls != k]
-    slow += [r.__name__ for r in fast_launch.launchers()
-             if id(r) not in before and r.dispatched_calls > 1]
-    assert slow == [], f"kernels launched through numba-cuda's dispatch every step: {slow}"
+    slow = [r.__name__ for r in fast_launch.launchers()
+            if r.dispatched_calls != before.get(id(r), (r, 0))[1]]
+    assert slow == [], f"kernels launched through numba-cuda's dispatch in steps 4-6: {slow}"
