@@ -12,8 +12,9 @@ import os
 import numpy as np
 import pytest
 
-from sphnumba.cuda import cuda, fast_launch
-from sphnumba.cuda.fast_launch import FastPathUnavailable, RawLauncher
+cuda_backend = pytest.importorskip("sphnumba.cuda")  # numba-cuda is an optional extra
+cuda, fast_launch = cuda_backend.cuda, cuda_backend.fast_launch
+FastPathUnavailable, RawLauncher = fast_launch.FastPathUnavailable, fast_launch.RawLauncher
 
 SIM = os.environ.get("NUMBA_ENABLE_CUDASIM") == "1"
 # FastLaunch reads numba-cuda's driver-side modules, which the simulator replaces
