@@ -33,6 +33,9 @@ kernels() {  # tag, seconds, ncu args, -- step_profile args
   echo "== $tag exit $?"; grep -E "per step|==PROF==|ERR" "$OUT/$tag.txt" | head -5
 }
 if [ "$what" = p ]; then
+  timeout 120 python -m pytest -q -m "cuda or gpu" tests/test_cuda_fast_launch.py -rA --tb=short \
+    -p no:cacheprovider > "$OUT/gpu_tests_fast_launch.txt" 2>&1
+  grep -E "^(PASSED|FAILED|ERROR)|passed|failed" "$OUT/gpu_tests_fast_launch.txt" | tail -20
   S03=(--case thesis-03 --size 0 --backend cuda)
   prof prof-03-wcsph 90 "${S03[@]}" --solver wcsph --steps 200 --warm 10 --top 30
   prof prof-03-wcsph-lists 90 "${S03[@]}" --solver wcsph:neighbour_list=true --steps 200 --warm 10 --top 30
