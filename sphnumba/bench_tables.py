@@ -60,17 +60,19 @@ def measure(case: str, solver: str, backend: str, steps: int = 10) -> dict:
         b = make_case(case).build()
         return {"scene": case, "n_fluid": b.n_fluid, "n_solid": b.n_wall, "solver": solver,
                 "backend": backend, "failed": str(e).split(" or became NaN")[0],
-                "thesis": THESIS.get((case, solver), "")}
+                "thesis": THESIS.get((case, solver.split(":")[0]), "")}
 
 
 def _measure(case: str, solver: str, backend: str, steps: int) -> dict:
-    from .bench import PhaseTimer
+    from .bench import PhaseTimer, parse_solver_spec
     from .neighbours.check import neighbour_stats
     from .scene.cases import make_case
     from .simulation import Simulation
 
     scene = make_case(case)
-    sim = Simulation(scene, solver=solver, backend=backend)
+    name, options = parse_solver_spec(solver)  # NAME or NAME:KEY=VALUE,...
+    kw = {"solver": name, "solver_options": options or None}
+    sim = Simulation(scene, backend=backend, **kw)
     n, nw = sim.n_fluid, sim.n_wall
     row = {"scene": case, "n_fluid": n, "n_solid": nw, "solver": solver, "backend": backend}
     row["fps_every_step"] = _steps_per_s(sim, steps)
@@ -90,18 +92,17 @@ def _measure(case: str, solver: str, backend: str, steps: int) -> dict:
     t0 = time.perf_counter()
     neighbour_stats(pos, scene.support, "zsort", backend, dtype)
     row["ms_neighbours"] = 1e3 * (time.perf_counter() - t0)
-    skinned = Simulation(scene, solver=solver, backend=backend, skin=0.3 * scene.dx,
-                         rebuild_every=10)
+    skinned = Simulation(scene, backend=backend, skin=0.3 * scene.dx, rebuild_every=10, **kw)
     row["fps_every_10"] = _steps_per_s(skinned, steps)
     if n + nw <= BRUTE_MAX[backend]:
         t0 = time.perf_counter()
         neighbour_stats(pos, scene.support, "brute", backend, dtype)
         row["ms_brute_neighbours"] = 1e3 * (time.perf_counter() - t0)
-        brute = Simulation(scene, solver=solver, backend=backend, neighbours="brute")
+        brute = Simulation(scene, backend=backend, neighbours="brute", **kw)
         row["fps_brute"] = _steps_per_s(brute, max(2, steps // 3))
     else:
         row["ms_brute_neighbours"] = row["fps_brute"] = None
-    row["thesis"] = THESIS.get((case, solver), "")
+    row["thesis"] = THESIS.get((case, solver.split(":")[0]), "")
     return row
 
 

@@ -153,7 +153,7 @@ def make_iisph_predict_body(dim: int, dtype: type, kernel: str, traversal: str,
 @cache
 def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
                           has_boundary: bool, periodic: tuple = (), clamp: bool = True,
-                          relax: float = 1.0):
+                          relax: float = 1.0, chebyshev: bool = False):
     """One relaxed Jacobi sweep: (A p)_i from the pressure accelerations ``acc_p`` of
     the current pressures ``p``; writes the updated pressure to ``p_new`` [Pa] and the
     compression error of the current pressures, max(0, rho_adv + (A p) - rho0)/(rho0
@@ -172,8 +172,8 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
     relaxed = relax != 1.0
 
     @physics
-    def solve(i, prm, dt, omega, pos, rho, m, acc_p, rho_adv, aii, p, p_new, err, gf, gi,
-              rank, ca, cb, bpos, bpsi, bca, bcb):
+    def solve(i, prm, dt, omega, pos, rho, m, acc_p, rho_adv, aii, p, p_new, err, w, p_prev,
+              gf, gi, rank, ca, cb, bpos, bpsi, bca, bcb):
         xi, yi, zi = load(pos, i)
         ai, bi, ci = load(acc_p, i)
         cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
@@ -228,6 +228,8 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
         pn = zero
         if d < zero:
             pn = p[i] + omega * residual / d
+            if chebyshev:
+                pn = w * (pn - p_prev[i]) + p_prev[i]
         if clamp and pn < zero:
             pn = zero
         p_new[i] = pn

@@ -46,7 +46,7 @@ class IISPH(IncompressibleSolver):
     # dx: 0.5 in 2D (Ihmsen et al.'s value; R = 2.88), 0.31 in 3D (R = 4.91), where 0.5
     # diverged in the first steps of the 3D dam break (above 2 / R = 0.41)
     defaults = {**IncompressibleSolver.defaults, "omega": None, "warm_start": 0.5,
-                "relaxation": 0.3, "neighbour_list": True}
+                "relaxation": 0.3, "neighbour_list": True, "chebyshev": None}
 
     @classmethod
     def validate_options(cls, options: dict) -> None:
@@ -77,8 +77,12 @@ class IISPH(IncompressibleSolver):
         relax = float(self.options["relaxation"])
         self.predict = sim.be.compile_body(
             make_iisph_predict_body(*key, **self.periodic_kw, relax=relax))
+        self.cheb = self.options["chebyshev"]
         self.solve = sim.be.compile_body(
-            make_iisph_solve_body(*key, **self.pressure_kw, relax=relax))
+            make_iisph_solve_body(*key, **self.pressure_kw, relax=relax,
+                                  chebyshev=self.cheb is not None))
+        if self.cheb is not None:
+            self.add_scratch("p_prev")
         self.add_scratch("rho_adv")
         self.add_scratch("aii")
         # a fluid without free surface (clamp off) fills a closed or periodic domain,
@@ -104,14 +108,24 @@ class IISPH(IncompressibleSolver):
             total, _ = s.be.sum_and_max(self.rho_adv, f.n)
             self.add_scalar(f.n, self.rho_adv, s.dtype(s.scene.fluid.rho0 - total / f.n))
         it = 0
+        w = 1.0
+        r2 = 0.0 if self.cheb is None else float(self.cheb) ** 2
         while True:
             it += 1
             self.pressure_acceleration()
+            if self.cheb is not None:
+                w = 1.0 if it == 1 else (2.0 / (2.0 - r2) if it == 2 else 4.0 / (4.0 - r2 * w))
+            prev = f["p"] if it == 1 or self.cheb is None else self.p_prev
             self.solve(f.n, s.prm, dt, omega, f["pos"], f["rho"], f["m"], self.acc_p,
-                       self.rho_adv, self.aii, f["p"], self.p_new, self.err, *grid, *walls)
+                       self.rho_adv, self.aii, f["p"], self.p_new, self.err, s.dtype(w), prev,
+                       *grid, *walls)
             mean, top = self.errors()
             done = it >= o["min_iterations"] and mean <= o["max_error"]
             if done or it >= o["max_iterations"] or not math.isfinite(mean):
                 # p and acc_p are the iterate whose error was measured
                 return it, mean, top
-            self.swap_pressure()
+            if self.cheb is None:
+                self.swap_pressure()
+            else:
+                old = f.replace("p", self.p_new)
+                self.p_new, self.p_prev = self.p_prev, old
