@@ -39,7 +39,7 @@ Signatures::
 
     predict(i, prm, dt, warm, pos, vel, acc, rho, m, p, rho_adv, aii,
             gf, gi, rank, ca, cb, bpos, bpsi, bca, bcb)
-    solve(i, prm, dt, omega, pos, rho, m, acc_p, rho_adv, aii, p, p_new, err,
+    solve(i, prm, dt, omega, pos, rho, m, acc_p, rho_adv, aii, p, p_new, err, w, p_prev,
           gf, gi, rank, ca, cb, bpos, bpsi, bca, bcb)
 """
 
@@ -159,7 +159,10 @@ def make_iisph_solve_body(dim: int, dtype: type, kernel: str, traversal: str,
     compression error of the current pressures, max(0, rho_adv + (A p) - rho0)/(rho0
     relax), to ``err`` [-] (only compression counts, so signed errors cannot cancel).
     ``clamp=False``: pressures may be negative and the error is |rho_adv + (A p) - rho0|
-    / (rho0 relax) (no free surface, where expansion is as wrong as compression)."""
+    / (rho0 relax) (no free surface, where expansion is as wrong as compression).
+    ``chebyshev=True``: the sweep's result J is combined with the previous iterate
+    ``p_prev`` as w (J - p_prev) + p_prev before the clamp (Chebyshev semi-iteration;
+    ``w`` = 1 is the plain sweep); False: ``w`` and ``p_prev`` are not read."""
     g = kernel_shape(kernel, dim, dtype).g
     t = make_traversal(traversal, dim, dtype, periodic)
     tb = make_traversal(wall_traversal(traversal), dim, dtype, periodic)

@@ -26,7 +26,9 @@ class IISPH(IncompressibleSolver):
     removes, Asai et al. 2012; default 0.3; 1 is the classic IISPH source),
     neighbour_list (True: the solver's bodies walk neighbour lists built once a step, the
     same sums in the same order as the cells, ~5 times fewer candidates in 3D; False:
-    they walk the cells)."""
+    they walk the cells), chebyshev (rho in (0, 1): Chebyshev semi-iterative acceleration
+    of the Jacobi sweeps for an iteration matrix of spectral radius rho, default 0.95;
+    None: plain relaxed Jacobi)."""
 
     name = "iisph"
     warm_pressure = True
@@ -44,9 +46,19 @@ class IISPH(IncompressibleSolver):
     # -dt^2 m^2/rho^2 |sum_j gradW_ij sin(k.r_ij)|^2, so one Jacobi sweep multiplies it
     # by 1 - omega R(k); 1.5 / R damps the worst by -0.5 per sweep. Cubic spline, h = 1.3
     # dx: 0.5 in 2D (Ihmsen et al.'s value; R = 2.88), 0.31 in 3D (R = 4.91), where 0.5
-    # diverged in the first steps of the 3D dam break (above 2 / R = 0.41)
+    # diverged in the first steps of the 3D dam break (above 2 / R = 0.41).
+    # chebyshev: p_k+1 = w_k+1 (J(p_k) - p_k-1) + p_k-1 with J the relaxed Jacobi sweep,
+    # w_1 = 1, w_2 = 2 / (2 - rho^2), w_k+1 = 4 / (4 - rho^2 w_k) (Golub & Varga 1961's
+    # semi-iterative method; Wang 2015 uses it for position-based dynamics). The sweep's
+    # true spectral radius, 1 - omega R(k) at the column's smoothest mode, is 0.997 for
+    # the 2D tank (H/dx = 40) and 0.998 for thesis scene 3, but with the pressure clamp
+    # and few sweeps a smaller rho is safer. Measured (CPU): 2D tank at rest, 2 s, mean
+    # sweeps per step 48 (Jacobi) -> 21.5 / 15.6 / 12.3 / 9.0 at rho 0.9 / 0.95 / 0.97 /
+    # 0.99, floor pressure -0.23 % -> -0.73 / +0.22 / -1.15 / -2.00 %, kinetic energy
+    # 3.4e-4 J -> 3.7e-4 / 3.8e-4 / 5.8e-4 / 8.4e-3 J; scene 3's first 12 steps 80 -> 29
+    # sweeps per step at 0.95 (18 at 0.98); the 32k 3D dam break 8.5 -> 3.8
     defaults = {**IncompressibleSolver.defaults, "omega": None, "warm_start": 0.5,
-                "relaxation": 0.3, "neighbour_list": True, "chebyshev": None}
+                "relaxation": 0.3, "neighbour_list": True, "chebyshev": 0.95}
 
     @classmethod
     def validate_options(cls, options: dict) -> None:
@@ -59,6 +71,11 @@ class IISPH(IncompressibleSolver):
         if not (isinstance(ws, (int, float)) and math.isfinite(ws) and 0 <= ws <= 1):
             raise ValueError(f"warm_start (factor on the last pressure) must lie in [0, 1], "
                              f"got {ws!r}")
+        c = options["chebyshev"]
+        if c is not None and not (isinstance(c, (int, float)) and not isinstance(c, bool)
+                                  and math.isfinite(c) and 0 < c < 1):
+            raise ValueError(f"chebyshev (spectral radius of the Jacobi sweep) must lie in "
+                             f"(0, 1), or be None for plain Jacobi; got {c!r}")
         g = options["relaxation"]
         if not (isinstance(g, (int, float)) and not isinstance(g, bool) and math.isfinite(g)
                 and 0 < g <= 1):
@@ -93,7 +110,8 @@ class IISPH(IncompressibleSolver):
             self.add_scalar = sim.be.compile_body(make_add_scalar_body(sim.dtype))
 
     def solve_pressure(self, dt) -> tuple[int, float, float]:
-        """Relaxed Jacobi until the mean compression error <= max_error."""
+        """Relaxed Jacobi sweeps (Chebyshev-accelerated unless ``chebyshev`` is None)
+        until the mean compression error <= max_error."""
         s = self.sim
         f = s.fluid
         o = self.options
