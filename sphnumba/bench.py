@@ -77,7 +77,7 @@ def _device_memory(be) -> int | None:
 def parse_solver_spec(spec: str) -> tuple[str, dict]:
     """``"iisph:neighbour_list=false,omega=0.3"`` -> ("iisph", {"neighbour_list": False,
     "omega": 0.3}): a solver name with options for the benchmark's command line (values
-    true/false, integers, floats, else strings)."""
+    true/false, none, integers, floats, else strings)."""
     name, _, rest = spec.partition(":")
     options = {}
     for item in filter(None, rest.split(",")):
@@ -88,6 +88,9 @@ def parse_solver_spec(spec: str) -> tuple[str, dict]:
         low = value.lower()
         if low in ("true", "false"):
             options[key] = low == "true"
+            continue
+        if low == "none":
+            options[key] = None
             continue
         try:
             options[key] = int(value)
