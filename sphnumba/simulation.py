@@ -52,6 +52,19 @@ def _dtype(dtype, backend: str) -> type:
     return dt
 
 
+def _step_to(remaining: float, dt: float) -> float:
+    """The step [s] towards an end ``remaining`` seconds away, given the stable step
+    ``dt`` [s]: the remaining time split into the fewest equal steps no longer than dt
+    (to 1e-9), so that the run lands on its end without a sliver of a last step.
+    PCISPH and IISPH remove a step's density error within that step, by a pressure that
+    grows as 1/dt^2: a last step of 3 % of dt left a pressure tens of times hydrostatic
+    in a tank at rest. While the stable step holds, the steps stay equal from step to
+    step, each at least (n - 1)/n of dt for n steps to go."""
+    if remaining <= dt:
+        return max(remaining, 1e-12)
+    return remaining / math.ceil(remaining / dt - 1e-9)
+
+
 class Simulation:
     """Run ``scene`` with ``solver`` on ``backend``.
 
@@ -366,7 +379,7 @@ class Simulation:
             self._notify()
         while self.t < t_end - 1e-12 * max(1.0, t_end):
             if self.fixed_dt is None:
-                self.dt = min(self.dt, max(t_end - self.t, 1e-12))
+                self.dt = _step_to(t_end - self.t, self.dt)
             self.step()
             self._notify()
             if progress:
