@@ -36,7 +36,9 @@ from sphnumba.scene.files import (
 DX = 0.02  # [m]
 RHO0 = 1000.0  # [kg/m^3]
 MASS = RHO0 * DX**2  # particle mass [kg/m]
-T_END = 0.15  # [s]
+# [s]: no layer is due exactly at T_END (0.15 s was one for the 0.8 m/s jet, a tie that
+# the rounding of the summed steps decided)
+T_END = 0.155
 EVERY = 0.03  # frame interval [s]
 
 
