@@ -24,6 +24,20 @@ import numpy as np
 import sphnumba as s
 
 
+def floor_pressure(sim) -> float:
+    """The floor's own reading [Pa]: extrapolated pressure of the first wall row below the
+    fluid, away from the corners, carried up to the floor (y = 0)."""
+    sc = sim.scene
+    up = sc.dim - 1
+    g = float(np.linalg.norm(sc.gravity))
+    width = 1.0  # the case's tank is 1 m wide (1 x 1 m in 3D)
+    w = sim.wall_fields()
+    row = np.isclose(w["pos"][up], -0.5 * sc.dx)
+    for a in range(sc.dim - 1):
+        row &= (w["pos"][a] > 2 * sc.h) & (w["pos"][a] < width - 2 * sc.h)
+    return float(np.mean(w["p"][row])) - 0.5 * sc.dx * sc.fluid.rho0 * g
+
+
 def measure(sim) -> dict:
     """Pressure profile numbers of the current state."""
     f = sim.fields()
@@ -40,14 +54,7 @@ def measure(sim) -> dict:
     p_ref = np.maximum(p_ref_b - sc.fluid.rho0 * g * y, 0.0)
     ke = 0.5 * float(np.sum(f["m"] * np.sum(f["vel"] ** 2, axis=0)))
     compression = np.maximum(f["rho"] / sc.fluid.rho0 - 1.0, 0.0)
-    # the floor's own reading: extrapolated pressure of the first wall row below the
-    # fluid, away from the corners, carried up to the floor (y = 0)
-    w = sim.wall_fields()
-    wy = w["pos"][up]
-    row = np.isclose(wy, -0.5 * sc.dx)
-    for a in range(sc.dim - 1):
-        row &= (w["pos"][a] > 2 * sc.h) & (w["pos"][a] < width - 2 * sc.h)
-    p_floor = float(np.mean(w["p"][row])) - 0.5 * sc.dx * sc.fluid.rho0 * g
+    p_floor = floor_pressure(sim)
     return dict(p_bottom=float(p_b), p_floor=p_floor, p_bottom_ref=float(p_ref_b),
                 l2=float(np.linalg.norm(p - p_ref) / np.linalg.norm(p_ref)),
                 slope=float(slope), ke=ke, density_err_mean=float(compression.mean()),
@@ -71,9 +78,26 @@ def run_hydrostatic(dim: int = 2, dx: float | None = None, t_end: float = 2.0,
             p_sum.append(f["p"])
             y_sum.append(f["pos"][scene.dim - 1])
 
+    # the floor, and for PCISPH and IISPH also the fitted bottom, averaged over every
+    # step of the window: an implicit solver's pressure in one step depends on where its
+    # iteration stopped (PCISPH's wall force on this tank: 0.84 / 1.00 / 1.16 of the
+    # weight after 6 / 7 / 8 corrections), so frames 0.05 s apart scatter by several %
+    floor, bottom = [], []
+    implicit = not sim.solver.acoustic_cfl
+
+    def every_step(x):
+        if x.t >= t_end - window - 1e-9:
+            floor.append(floor_pressure(x))
+            if implicit:
+                bottom.append(measure(x)["p_bottom"])
+
     sim.add_observer(sample, every_time=0.05)
+    sim.add_observer(every_step, every_steps=1)
     sim.run(t_end)
     avg = {k: float(np.mean([m[k] for m in samples])) for k in samples[0]}
+    avg["p_floor"] = float(np.mean(floor))
+    if implicit:
+        avg["p_bottom"] = float(np.mean(bottom))
     p_mean, y_mean = np.mean(p_sum, axis=0), np.mean(y_sum, axis=0)
     p_ref = np.maximum(avg["p_bottom_ref"] - scene.fluid.rho0 * np.linalg.norm(scene.gravity)
                        * y_mean, 0.0)

@@ -31,9 +31,13 @@ Measured over the frames of the last part of the run (2D: t = 1.5 .. 2 s; 3D: 0.
 
 - floor pressure: the wall pressure probe (`sphnumba.probes`, Adami extrapolation,
   carried from the first wall row to the floor face) averaged over the floor away from
-  the corners (2h), relative to p_b = g sum(m) / W^(d-1);
+  the corners (2h), relative to p_b = g sum(m) / W^(d-1), averaged over every step of
+  the window (an implicit solver's pressure in one step depends on where its iteration
+  stopped: PCISPH's wall force on the 2D tank is 0.84 / 1.00 / 1.16 of the weight after
+  6 / 7 / 8 corrections, so frames scatter by several %);
 - bottom pressure (fit): a linear fit of the fluid pressure against height, between 2h
-  above the floor and 3h below the surface, extrapolated to the floor;
+  above the floor and 3h below the surface, extrapolated to the floor (PCISPH and IISPH:
+  averaged over every step of the window, as the floor; WCSPH: over the frames);
 - profile: RMS error of the time-averaged particle pressures against p_b - rho0 g y,
   over rho0 g H, over all particles and over the interior (2h above the floor to 3h
   below the surface);
@@ -79,6 +83,25 @@ def _interior(y: np.ndarray, h: float) -> np.ndarray:
     return (y > 2 * h) & (y < top - 3 * h)
 
 
+def floor_pressure(sim) -> float:
+    """The floor's wall-probe pressure [Pa] (Adami extrapolation, away from the corners)."""
+    sc = sim.scene
+    w = sim.wall_fields()
+    centre = (0.5 * WIDTH,) * (sc.dim - 1) + (0.0,)
+    normal = (0.0,) * (sc.dim - 1) + (-1.0,)
+    return wall_pressure_at(w["pos"], w["p"], centre, normal, sc.dx, 0.5 * WIDTH - 2 * sc.h,
+                            sc.fluid.rho0 * np.asarray(sc.gravity))
+
+
+def _bottom_fit(sim) -> float:
+    """The fluid pressure's linear fit against height over the interior, at the floor [Pa]."""
+    sc = sim.scene
+    f = sim.fields()
+    y, p = f["pos"][sc.dim - 1], f["p"]
+    inner = _interior(y, sc.h)
+    return float(np.polyfit(y[inner], p[inner], 1)[1])
+
+
 def _frame_numbers(sim, p_ref_b: float, g: float) -> dict:
     sc = sim.scene
     up = sc.dim - 1
@@ -92,11 +115,7 @@ def _frame_numbers(sim, p_ref_b: float, g: float) -> dict:
                                       g)
     else:  # PCISPH and IISPH hold every particle at rho0 within their tolerance
         rho_ref = np.full_like(y, rho0)
-    w = sim.wall_fields()
-    centre = (0.5 * WIDTH,) * (sc.dim - 1) + (0.0,)
-    normal = (0.0,) * (sc.dim - 1) + (-1.0,)
-    p_floor = wall_pressure_at(w["pos"], w["p"], centre, normal, sc.dx,
-                               0.5 * WIDTH - 2 * sc.h, rho0 * np.asarray(sc.gravity))
+    p_floor = floor_pressure(sim)
     speed2 = np.sum(f["vel"] ** 2, axis=0)
     compression = float(np.mean(np.maximum(rho / rho0 - 1.0, 0.0)))
     return dict(p_bottom=float(p_b), p_floor=p_floor, compression=compression,
@@ -125,10 +144,29 @@ def run_hydrostatic_case(dim: int, dx: float, t_end: float, window: float,
         if x.t >= t_end - window - 1e-9:
             frames.append(fr)
 
+    # the floor reading of every step in the window: PCISPH's pressure in one step depends
+    # on how many corrections it took (the wall force of the 2D tank is 0.84 / 1.00 /
+    # 1.16 times the weight after 6 / 7 / 8), so frames 0.05 s apart scatter by +-17 %
+    # while the average over steps carries the weight (1.0001)
+    # (and for PCISPH and IISPH the fitted bottom too, whose frames scatter the same way;
+    # WCSPH's pressure follows its density smoothly, and its steps are ~100 x more)
+    floor, bottom = [], []
+    implicit = not sim.solver.acoustic_cfl
+
+    def every_step(x):
+        if x.t >= t_end - window - 1e-9:
+            floor.append(floor_pressure(x))
+            if implicit:
+                bottom.append(_bottom_fit(x))
+
     sim.add_observer(sample, every_time=FRAME)
+    sim.add_observer(every_step, every_steps=1)
     wall = timed_run(sim, t_end)
     mean = {k: float(np.mean([fr[k] for fr in frames]))
-            for k in ("p_bottom", "p_floor", "density_rms", "compression", "u_rms", "ke")}
+            for k in ("p_bottom", "density_rms", "compression", "u_rms", "ke")}
+    mean["p_floor"] = float(np.mean(floor))
+    if implicit:
+        mean["p_bottom"] = float(np.mean(bottom))
     p_mean = np.mean([fr["p"] for fr in frames], axis=0)
     y_mean = np.mean([fr["y"] for fr in frames], axis=0)
     p_ref = np.maximum(p_ref_b - rho0 * g * y_mean, 0.0)
