@@ -212,8 +212,10 @@ def test_an_absurd_cfl_is_detected_as_a_breakdown():
 
 
 KNOWN = {  # engine issues these cases expose (see the stability report)
-    ("thin-plate", "wcsph"): "a lone particle of the run-up jet passes the lid's first "
-                             "wall row",
+    # until Simulation.run ended on equal steps (session 6) a lone particle of the run-up
+    # jet passed the lid's first wall row first (t = 0.99 s); with the changed step
+    # sequence the energy check trips first (+4.7 % of E_ref at t = 0.57 s)
+    ("thin-plate", "wcsph"): "isolated particles of the run-up jet gain energy at the lid",
     ("drop-on-solid", "wcsph"): "isolated particles gain energy at each wall impact",
     ("droplet-one-cell", "wcsph"): "isolated particles gain energy at each wall impact",
 }
@@ -242,7 +244,7 @@ def test_known_failures_still_fail(name):
     case, solver = name.split(":")
     o = run_case(CASES[case], Setting(solver), "test")
     assert not o.passed
-    assert o.failure == ("through" if case == "thin-plate" else "energy"), o.reason
+    assert o.failure == "energy", o.reason
 
 
 # -- the command --------------------------------------------------------------------------

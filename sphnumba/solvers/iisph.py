@@ -55,7 +55,7 @@ class IISPH(IncompressibleSolver):
     # and few sweeps a smaller rho is safer. Measured (CPU): 2D tank at rest, 2 s, mean
     # sweeps per step 48 (Jacobi) -> 21.5 / 15.6 / 12.3 / 9.0 at rho 0.9 / 0.95 / 0.97 /
     # 0.99, floor pressure -0.23 % -> -0.73 / +0.22 / -1.15 / -2.00 %, kinetic energy
-    # 3.4e-4 J -> 3.7e-4 / 3.8e-4 / 5.8e-4 / 8.4e-3 J; scene 3's first 12 steps 80 -> 29
+    # 3.4e-4 J -> 3.7e-4 / 3.8e-4 / 5.8e-4 / 8.4e-3 J; scene 3's first 12 steps 77 -> 29
     # sweeps per step at 0.95 (18 at 0.98); the 32k 3D dam break 8.5 -> 3.8
     defaults = {**IncompressibleSolver.defaults, "omega": None, "warm_start": 0.5,
                 "relaxation": 0.3, "neighbour_list": True, "chebyshev": 0.95}
