@@ -5,20 +5,7 @@
 #   b  validate --full of hydrostatic-2d and dam-break-2d on the GPU
 #   c  validate --full of taylor-green-2d and dam-break-wall-pressure-2d
 # Writes logs, JSON and report folders (tarred) under $OUT.
-set -uo pipefail
-export PYTHONUNBUFFERED=1
-OUT=${OUT:-gpu-out}
-mkdir -p "$OUT"
-what=${1:-a}
-T0=$(date +%s)
-left() { echo $(( ${BUDGET:-570} - ($(date +%s) - T0) )); }
-{
-  python -c "import sys, numba, numba_cuda, numpy, h5py; print('python', sys.version.split()[0], 'numba', numba.__version__, 'numba-cuda', numba_cuda.__version__, 'numpy', numpy.__version__, 'h5py', h5py.__version__)"
-  nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv
-} > "$OUT/versions-$what.txt" 2>&1
-cat "$OUT/versions-$what.txt"
-python -m pip install --no-deps --no-index -q .wheels/*.whl > /dev/null 2>&1  # meshio (carried)
-python -m pip install --no-deps --no-build-isolation -q -e . > /dev/null 2>&1
+source "$(dirname "$0")/gpu_setup.sh"
 validate() {  # case, seconds
   timeout "$2" python -m sphnumba.cli validate --full --backend cuda --case "$1" \
     --report "$OUT/validate-$1" > "$OUT/validate-$1.txt" 2>&1

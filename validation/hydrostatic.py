@@ -22,6 +22,7 @@ import json
 import numpy as np
 
 import sphnumba as s
+from sphnumba.validation.cases.hydrostatic import bottom_fit, step_means
 
 
 def floor_pressure(sim) -> float:
@@ -82,22 +83,14 @@ def run_hydrostatic(dim: int = 2, dx: float | None = None, t_end: float = 2.0,
     # step of the window: an implicit solver's pressure in one step depends on where its
     # iteration stopped (PCISPH's wall force on this tank: 0.84 / 1.00 / 1.16 of the
     # weight after 6 / 7 / 8 corrections), so frames 0.05 s apart scatter by several %
-    floor, bottom = [], []
-    implicit = not sim.solver.acoustic_cfl
-
-    def every_step(x):
-        if x.t >= t_end - window - 1e-9:
-            floor.append(floor_pressure(x))
-            if implicit:
-                bottom.append(measure(x)["p_bottom"])
-
+    readers = {"p_floor": floor_pressure}
+    if not sim.solver.acoustic_cfl:
+        readers["p_bottom"] = bottom_fit
+    per_step = step_means(sim, t_end - window, readers)
     sim.add_observer(sample, every_time=0.05)
-    sim.add_observer(every_step, every_steps=1)
     sim.run(t_end)
     avg = {k: float(np.mean([m[k] for m in samples])) for k in samples[0]}
-    avg["p_floor"] = float(np.mean(floor))
-    if implicit:
-        avg["p_bottom"] = float(np.mean(bottom))
+    avg.update(per_step())
     p_mean, y_mean = np.mean(p_sum, axis=0), np.mean(y_sum, axis=0)
     p_ref = np.maximum(avg["p_bottom_ref"] - scene.fluid.rho0 * np.linalg.norm(scene.gravity)
                        * y_mean, 0.0)

@@ -10,6 +10,7 @@ start-up has settled.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -93,7 +94,21 @@ def floor_pressure(sim) -> float:
                             sc.fluid.rho0 * np.asarray(sc.gravity))
 
 
-def _bottom_fit(sim) -> float:
+def step_means(sim, t_from: float, readers: dict) -> Callable[[], dict[str, float]]:
+    """Read ``readers`` (name -> fn(sim) -> float) after every step from ``t_from`` [s]
+    on; returns a function that gives the means of the readings so far."""
+    values: dict[str, list[float]] = {k: [] for k in readers}
+
+    def observe(x):
+        if x.t >= t_from - 1e-9:
+            for k, fn in readers.items():
+                values[k].append(fn(x))
+
+    sim.add_observer(observe, every_steps=1)
+    return lambda: {k: float(np.mean(v)) for k, v in values.items()}
+
+
+def bottom_fit(sim) -> float:
     """The fluid pressure's linear fit against height over the interior, at the floor [Pa]."""
     sc = sim.scene
     f = sim.fields()
@@ -150,23 +165,15 @@ def run_hydrostatic_case(dim: int, dx: float, t_end: float, window: float,
     # while the average over steps carries the weight (1.0001)
     # (and for PCISPH and IISPH the fitted bottom too, whose frames scatter the same way;
     # WCSPH's pressure follows its density smoothly, and its steps are ~100 x more)
-    floor, bottom = [], []
-    implicit = not sim.solver.acoustic_cfl
-
-    def every_step(x):
-        if x.t >= t_end - window - 1e-9:
-            floor.append(floor_pressure(x))
-            if implicit:
-                bottom.append(_bottom_fit(x))
-
+    readers = {"p_floor": floor_pressure}
+    if not sim.solver.acoustic_cfl:
+        readers["p_bottom"] = bottom_fit
+    per_step = step_means(sim, t_end - window, readers)
     sim.add_observer(sample, every_time=FRAME)
-    sim.add_observer(every_step, every_steps=1)
     wall = timed_run(sim, t_end)
     mean = {k: float(np.mean([fr[k] for fr in frames]))
             for k in ("p_bottom", "density_rms", "compression", "u_rms", "ke")}
-    mean["p_floor"] = float(np.mean(floor))
-    if implicit:
-        mean["p_bottom"] = float(np.mean(bottom))
+    mean.update(per_step())
     p_mean = np.mean([fr["p"] for fr in frames], axis=0)
     y_mean = np.mean([fr["y"] for fr in frames], axis=0)
     p_ref = np.maximum(p_ref_b - rho0 * g * y_mean, 0.0)
