@@ -270,8 +270,9 @@ def test_api_resume_restores_history_bit_for_bit(tmp_path, history_solver):
     a.checkpoint(tmp_path / "end.h5")
     b = s.Simulation.resume(tmp_path / "mid.h5")
     mid = ck.read_checkpoint(tmp_path / "mid.h5")
-    # construction primed the solver and rebuilt the search: the restore overrode both
-    assert b.solver.evaluations == 3 + steps and b.neigh.rebuilds == a_rebuilds
+    # construction primed the solver (one evaluation) and rebuilt the search: the restore
+    # overrode both
+    assert b.solver.evaluations == 1 + steps and b.neigh.rebuilds == a_rebuilds
     assert b.neigh.since_rebuild == mid["neighbours"]["since_rebuild"] > 0
     assert "p_prev" in mid["fluid"]
     for _ in range(40):

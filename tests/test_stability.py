@@ -211,13 +211,16 @@ def test_an_absurd_cfl_is_detected_as_a_breakdown():
     assert o.t_reached < o.t_end and o.breakdown_reason.startswith("t = ")
 
 
-KNOWN = {  # engine issues these cases expose (see the stability report)
-    # until Simulation.run ended on equal steps (session 6) a lone particle of the run-up
-    # jet passed the lid's first wall row first (t = 0.99 s); with the changed step
-    # sequence the energy check trips first (+4.7 % of E_ref at t = 0.57 s)
-    ("thin-plate", "wcsph"): "isolated particles of the run-up jet gain energy at the lid",
-    ("drop-on-solid", "wcsph"): "isolated particles gain energy at each wall impact",
-    ("droplet-one-cell", "wcsph"): "isolated particles gain energy at each wall impact",
+KNOWN = {  # engine issues these cases expose (see the stability report): reason, failure
+    # until session 11 WCSPH's wall masses followed the previous step's wall pressure, and
+    # that delay made isolated particles gain energy at each wall impact; these two cases
+    # failed on energy. Without it, a lone particle ends a little past the first wall row
+    # (0.0096 dx in the droplet, 0.1 dx for a run-up jet particle at the lid).
+    ("thin-plate", "wcsph"): ("a lone particle of the run-up jet passes the lid's first "
+                              "wall row", "through"),
+    ("drop-on-solid", "wcsph"): ("energy grows at the impact on the solid", "energy"),
+    ("droplet-one-cell", "wcsph"): ("a lone particle settles past the wall's first row",
+                                    "through"),
 }
 PASSING = [(c, s, 1.0) for c in ("dam-break-2d-closed", "jet-on-wall", "thin-plate",
                                   "drop-on-solid", "droplet-one-cell")
@@ -244,7 +247,7 @@ def test_known_failures_still_fail(name):
     case, solver = name.split(":")
     o = run_case(CASES[case], Setting(solver), "test")
     assert not o.passed
-    assert o.failure == "energy", o.reason
+    assert o.failure == KNOWN[case, solver][1], o.reason
 
 
 # -- the command --------------------------------------------------------------------------
@@ -259,7 +262,8 @@ def test_cli_writes_the_report_and_exits_by_the_claims(tmp_path, capsys):
     assert [(r["case"], r["solver"], r["passed"]) for r in rows] == [
         ("coincident-pairs", "wcsph", "yes"), ("coincident-pairs", "pcisph", "yes"),
         ("droplet-one-cell", "wcsph", "no"), ("droplet-one-cell", "pcisph", "yes")]
-    assert rows[2]["failure"] == "energy" and rows[2]["last_safe"] == "none"
+    assert rows[2]["failure"] == KNOWN["droplet-one-cell", "wcsph"][1]
+    assert rows[2]["last_safe"] == "none"
     assert rows[3]["last_safe"] == "default" and math.isfinite(float(rows[3]["t_reached"]))
     md = (out / "stability.md").read_text()
     assert "droplet-one-cell wcsph/cpu default" in md and "claimed run(s) failed" in md

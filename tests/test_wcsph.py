@@ -94,3 +94,18 @@ def test_observers_fire_on_schedule():
     assert len(times) == 6  # t = 0, 0.01, ..., 0.05
     assert np.allclose(np.diff(times), 0.01, atol=2 * sim.dt)
     assert steps[0] == 0 and all(k % 7 == 0 for k in steps)
+
+
+def test_narrow_column_stays_at_rest_at_the_largest_cfl():
+    """A column 6 spacings wide and 80 deep between two walls, started hydrostatic, at
+    cfl = 1 (the largest the constructor accepts). The start lattice settles at about
+    0.07 m/s in columns 6 to 48 spacings wide; the bound allows twice that, 0.05
+    sqrt(g H). With wall masses that followed the previous step's wall pressure the same
+    column reached 4.8 m/s by t = 0.4 s at cfl 0.5 and 1.6 m/s at cfl 0.3."""
+    from sphnumba.scene.cases import deep_column
+
+    sim = s.Simulation(deep_column(80, cols=6), solver="wcsph", cfl=1.0)
+    fastest = 0.0
+    while sim.t < 0.4:
+        fastest = max(fastest, sim.step()["vmax"])
+    assert fastest < 0.05 * np.sqrt(9.81 * 1.0), fastest

@@ -135,20 +135,20 @@ def make_boundary_volume_body(dim: int, dtype: type, kernel: str, periodic: tupl
 
 @cache
 def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
-                            clamp_negative: bool, update_mass: bool = True,
-                            periodic: tuple = ()):
+                            clamp_negative: bool, periodic: tuple = ()):
     """Wall pressure extrapolated from the fluid (Adami, Hu & Adams 2012, eq. 27), for a
     static wall (a_w = 0):
 
         p_w = (sum_f p_f W_wf + g . sum_f rho_f (x_w - x_f) W_wf) / sum_f W_wf,
 
-    then rho_w from the inverse Tait equation (eq. 28). Writes ``bpr2[w] = p_w / rho_w^2``,
-    the wall's share of the symmetric pressure term, and the wall mass
-    ``bmass[w] = rho_w V_w`` that the next density summation uses, so that fluid next to
-    a wall sees the density the wall stands for. Signature
-    ``(i, prm, bpos, bvol, bmass, bp, bpr2, pos, rho, p, gf, gi, rank, ca, cb)``; ``bp`` gets p_w.
-    ``update_mass=False`` leaves ``bmass`` alone (the wall pressure as a reading only, for
-    solvers whose boundary masses stay rho0 V_w). ``periodic``: the axes that wrap around.
+    then rho_w from the inverse Tait equation (eq. 28). Writes ``bp[w] = p_w`` and
+    ``bpr2[w] = p_w / rho_w^2``, the wall's share of the symmetric pressure term. The wall
+    masses stay rho0 V_w: Adami et al. sum a number density, in which a wall particle
+    counts as a fluid particle would. Masses rho_w V_w that followed this pressure, used
+    by the next step's density sum, made a delayed feedback that pumped energy into
+    fluid between walls (docs/theory/wcsph.md, "Walls"). Signature
+    ``(i, prm, bpos, bp, bpr2, pos, rho, p, gf, gi, rank, ca, cb)``.
+    ``periodic``: the axes that wrap around.
     """
     f = kernel_shape(kernel, dim, dtype).f
     t = make_traversal(traversal, dim, dtype, periodic)
@@ -158,8 +158,7 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
     zero, one, inv_gamma = typed(dtype, 0, 1, 1.0 / 7.0)
 
     @physics
-    def wall_pressure(i, prm, bpos, bvol, bmass, bp, bpr2, pos, rho, p, gf, gi, rank, ca,
-                      cb):
+    def wall_pressure(i, prm, bpos, bp, bpr2, pos, rho, p, gf, gi, rank, ca, cb):
         xi, yi, zi = load(bpos, i)
         cx, cy, cz = cell_of(xi, yi, zi, gf, gi)
         inv_h = prm[P.INV_H]
@@ -193,7 +192,5 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
         rw = prm[P.RHO0] * math.pow(pw / prm[P.TAIT_B] + one, inv_gamma)
         bp[i] = pw
         bpr2[i] = pw / (rw * rw)
-        if update_mass:
-            bmass[i] = rw * bvol[i]
 
     return wall_pressure

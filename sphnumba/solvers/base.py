@@ -212,13 +212,13 @@ class Solver:
             self.normalise(f.n, s.prm, f["pos"], f["m"], f["rho_sum"], f["rho"], f["p"], *grid,
                            *walls)
 
-    def compile_wall_pressure(self, update_mass: bool = True):
+    def compile_wall_pressure(self):
         """Adami wall-pressure extrapolation (None when the scene has no walls)."""
         f = self._features()
         if not f["has_boundary"]:
             return None
         body = make_wall_pressure_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
-                                       self.sim.clamp_negative_pressure, update_mass,
+                                       self.sim.clamp_negative_pressure,
                                        **self.periodic_kw)
         return self.sim.be.compile_body(body)
 
@@ -256,8 +256,8 @@ class Solver:
         f = s.fluid
         ca, cb = s.neigh.cell_args
         w = s.walls
-        kernel(w.n, s.prm, w["pos"], w["vol"], w["mass"], w["p"], w["pr2"], f["pos"], f["rho"],
-               f["p"], s.neigh.gf, s.neigh.gi, s.neigh.rank, ca, cb)
+        kernel(w.n, s.prm, w["pos"], w["p"], w["pr2"], f["pos"], f["rho"], f["p"], s.neigh.gf,
+               s.neigh.gi, s.neigh.rank, ca, cb)
 
     # -- restart ----------------------------------------------------------------------
     def state_dict(self) -> dict:
@@ -273,9 +273,9 @@ class Solver:
 
     # -- the step -------------------------------------------------------------------
     def prime(self) -> None:
-        """Bring state that lags one evaluation (wall masses) in line with the start."""
-        for _ in range(3):
-            self.accelerations(self.sim.dt)
+        """One evaluation at the start, so that density, pressure and wall pressure read at
+        t = 0 belong to the start state (nothing lags from one evaluation to the next)."""
+        self.accelerations(self.sim.dt)
 
     def accelerations(self, dt: float) -> dict:
         """Fill the fluid's ``acc`` for the current state; returns diagnostics."""

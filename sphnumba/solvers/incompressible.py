@@ -119,7 +119,7 @@ class IncompressibleSolver(Solver):
         return kw
 
     def prime(self) -> None:
-        """Nothing lags: boundary masses stay rho0 V_b (no Adami update)."""
+        """Nothing to prime: each step's solve starts from the state it is given."""
 
     def refresh_wall_pressure(self) -> None:
         """The walls' pressure as a reading (Adami extrapolation from the fluid, masses
@@ -127,7 +127,7 @@ class IncompressibleSolver(Solver):
         if self.sim.n_wall == 0:
             return
         if self._wall_reading is None:
-            self._wall_reading = self.compile_wall_pressure(update_mass=False)
+            self._wall_reading = self.compile_wall_pressure()
         self.update_wall_pressure(self._wall_reading)
 
     # -- pieces for solve_pressure -----------------------------------------------------
