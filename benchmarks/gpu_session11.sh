@@ -4,7 +4,8 @@
 #      the host's cores), thesis scene 03 over 200 steps (WCSPH on lists, IISPH), the 1M
 #      IISPH sweep's kernels timed one by one, the 1M dam break per solver
 #   c  validate --full on the card: hydrostatic-3d, poiseuille-2d, dam-break-obstacle-3d
-#   m  the 1M WCSPH-on-lists failure alone, launch settings, PCISPH at 1M
+#   m  the 1M WCSPH-on-lists failure alone, launch settings
+#   s  the short call (about 400 s): part a's four runs with tighter limits
 # Writes logs and report folders (tarred) under $OUT.
 source "$(dirname "$0")/gpu_setup.sh"
 prof() {  # tag, seconds, args... (environment settings before the call apply)
@@ -14,17 +15,19 @@ prof() {  # tag, seconds, args... (environment settings before the call apply)
 }
 S03=(--case thesis-03 --size 0 --backend cuda)
 M1=(--case dam-break-3d --size 1e6 --backend cuda)
+T_TESTS=300; T_TABLES=120; T_SWEEP=80
+[ "$what" = s ] && { T_TESTS=170; T_TABLES=100; T_SWEEP=60; what=a; }
 if [ "$what" = a ]; then
   W=$(python -c "import xdist" 2>/dev/null && echo "-n 8" || echo "")
-  timeout 300 python -m pytest -q -m "cuda or gpu" $W -rfE --tb=short -p no:cacheprovider \
+  timeout $T_TESTS python -m pytest -q -m "cuda or gpu" $W -rfE --tb=short -p no:cacheprovider \
     --durations=15 > "$OUT/gpu_tests_a.txt" 2>&1
   echo "== tests exit $?"; grep -E "^(FAILED|ERROR)|passed|failed" "$OUT/gpu_tests_a.txt" | tail -30
-  timeout 120 python -m sphnumba.cli bench --tables --scenes 3 \
+  timeout $T_TABLES python -m sphnumba.cli bench --tables --scenes 3 \
     --solver wcsph:neighbour_list=true iisph --backend cuda --steps 200 \
     --out "$OUT/tables" > "$OUT/tables.txt" 2>&1
   echo "== tables exit $?"; tail -6 "$OUT/tables.txt"
-  prof sweep-1m-iisph 80 "${M1[@]}" --solver iisph --steps 6 --warm 3 --sweeps 20
-  timeout $(( $(left) - 10 )) python -m sphnumba.cli bench --case dam-break-3d --sizes 1e6 \
+  prof sweep-1m-iisph $T_SWEEP "${M1[@]}" --solver iisph --steps 6 --warm 3 --sweeps 20
+  [ "$(left)" -gt 40 ] && timeout $(( $(left) - 10 )) python -m sphnumba.cli bench --case dam-break-3d --sizes 1e6 \
     --solver iisph wcsph --warmup 0.02 --backend cuda \
     --steps 10 --json "$OUT/bench_solvers_cuda.json" > "$OUT/bench_solvers.txt" 2>&1
   echo "== bench exit $?"; grep "^| dam" "$OUT/bench_solvers.txt"
