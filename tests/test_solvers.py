@@ -290,9 +290,15 @@ def test_deep_column_stays_at_rest_under_the_pressure_time_step_limit():
     # at p = 0: over 0.4-0.6 s the floor carries the column's weight within 2 % (the
     # tolerance of the fitted bottom pressure in the tank test) and the motion left holds
     # less than 0.1 % of the potential energy (measured 0.989 and 3e-5)
-    floor, energy = _floor_and_energy(_deep_column(), 0.6, 0.2)
+    sim = _deep_column()
+    floor, energy = _floor_and_energy(sim, 0.6, 0.2)
     assert abs(floor - 1) < 0.02, floor
     assert energy < 1e-3, energy
+    # and every step meets IISPH's 0.1 % mean compression: the start from p = 0 needs 142
+    # sweeps in its fourth step, more than the 100 the default allowed before session 11
+    log = sim.step_log.since(0)
+    error, sweeps = log[:, 4], log[:, 3]
+    assert error.max() <= 1e-3 * (1 + 1e-9), (error.max(), sweeps.max())
 
 
 def test_pressure_limit_switches_off_with_none_or_false():

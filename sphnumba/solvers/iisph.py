@@ -22,7 +22,7 @@ from .pcisph import worst_mode_ratio
 
 
 class IISPH(IncompressibleSolver):
-    """IISPH: options max_error (mean compression, default 0.1 %), max_iterations (100),
+    """IISPH: options max_error (mean compression, default 0.1 %), max_iterations (300),
     min_iterations (2), omega (Jacobi relaxation; default min(0.5, 1.5 / R), R the worst
     lattice mode's response: 0.5 in 2D and 0.31 in 3D at h = 1.3 dx),
     warm_start (factor on the last step's pressure, 0.5 as in Ihmsen et al.),
@@ -62,8 +62,14 @@ class IISPH(IncompressibleSolver):
     # 0.99, floor pressure -0.23 % -> -0.73 / +0.22 / -1.15 / -2.00 %, kinetic energy
     # 3.4e-4 J -> 3.7e-4 / 3.8e-4 / 5.8e-4 / 8.4e-3 J; scene 3's first 12 steps 77 -> 29
     # sweeps per step at 0.95 (18 at 0.98); the 32k 3D dam break 8.5 -> 3.8
+    # max_iterations 300: a 1 m column at rest started from p = 0 (H/dx = 80, the
+    # deep-column-at-rest stability case) needs 142 sweeps in its fourth step, after the
+    # diluted mean criterion let the first three stop at 2-4 sweeps; with 100 it missed
+    # the 0.1 % once (0.112 %). A converged step stops where it did, so the cap costs only
+    # steps that would otherwise miss the tolerance.
     defaults = {**IncompressibleSolver.defaults, "omega": None, "warm_start": 0.5,
-                "relaxation": 0.3, "neighbour_list": True, "chebyshev": 0.95}
+                "relaxation": 0.3, "neighbour_list": True, "chebyshev": 0.95,
+                "max_iterations": 300}
 
     @classmethod
     def validate_options(cls, options: dict) -> None:
