@@ -6,6 +6,7 @@
 #   c  validate --full on the card: hydrostatic-3d, poiseuille-2d, dam-break-obstacle-3d
 #   m  the 1M WCSPH-on-lists failure alone, launch settings
 #   s  the short call (about 400 s): part a's four runs with tighter limits
+#   t  the shortest (about 200 s): scene 03 and the 1M sweep first, then the CUDA tests
 # Writes logs and report folders (tarred) under $OUT.
 source "$(dirname "$0")/gpu_setup.sh"
 prof() {  # tag, seconds, args... (environment settings before the call apply)
@@ -49,6 +50,16 @@ if [ "$what" = m ]; then
       prof "sweep-1m-iisph-$t" 80 "${M1[@]}" --solver iisph --steps 5 --warm 3 --sweeps 20 )
     [ "$(left)" -lt 120 ] && break
   done
+fi
+if [ "$what" = t ]; then
+  timeout 90 python -m sphnumba.cli bench --tables --scenes 3 \
+    --solver wcsph:neighbour_list=true iisph --backend cuda --steps 200 \
+    --out "$OUT/tables" > "$OUT/tables.txt" 2>&1
+  echo "== tables exit $?"; tail -6 "$OUT/tables.txt"
+  prof sweep-1m-iisph 60 "${M1[@]}" --solver iisph --steps 6 --warm 3 --sweeps 20
+  [ "$(left)" -gt 40 ] && timeout $(( $(left) - 5 )) python -m pytest -q -m "cuda or gpu" -n 8 \
+    -rfE --tb=short -p no:cacheprovider > "$OUT/gpu_tests_t.txt" 2>&1
+  echo "== tests exit $?"; grep -E "^(FAILED|ERROR)|passed|failed" "$OUT/gpu_tests_t.txt" | tail -20
 fi
 (cd "$OUT" && for d in validate-*/ tables/; do [ -d "$d" ] && tar czf "${d%/}.tgz" "$d" && rm -rf "$d"; done) 2>/dev/null
 echo "elapsed $(( $(date +%s) - T0 )) s"
