@@ -9,13 +9,6 @@
 #   t  the shortest (about 200 s): scene 03 and the 1M sweep first, then the CUDA tests
 # Writes logs and report folders (tarred) under $OUT.
 source "$(dirname "$0")/gpu_setup.sh"
-prof() {  # tag, seconds, args... (environment settings before the call apply)
-  local tag=$1 secs=$2; shift 2
-  timeout "$secs" python benchmarks/step_profile.py --no-profile "$@" > "$OUT/$tag.txt" 2>&1
-  echo "== $tag exit $?"; grep -E "per |Error|error:" "$OUT/$tag.txt" | head -8
-}
-S03=(--case thesis-03 --size 0 --backend cuda)
-M1=(--case dam-break-3d --size 1e6 --backend cuda)
 T_TESTS=300; T_TABLES=120; T_SWEEP=80
 [ "$what" = s ] && { T_TESTS=170; T_TABLES=100; T_SWEEP=60; what=a; }
 if [ "$what" = a ]; then

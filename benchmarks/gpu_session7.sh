@@ -8,13 +8,6 @@
 #   c  validate --full of hydrostatic-3d and dam-break-obstacle-3d
 # Writes logs and report folders (tarred) under $OUT.
 source "$(dirname "$0")/gpu_setup.sh"
-prof() {  # tag, seconds, args... (environment settings before the call apply)
-  local tag=$1 secs=$2; shift 2
-  timeout "$secs" python benchmarks/step_profile.py --no-profile "$@" > "$OUT/$tag.txt" 2>&1
-  echo "== $tag exit $?"; grep -E "per |Error|error:" "$OUT/$tag.txt" | head -8
-}
-S03=(--case thesis-03 --size 0 --backend cuda)
-M1=(--case dam-break-3d --size 1e6 --backend cuda)
 if [ "$what" = a ]; then
   timeout 240 python -m pytest -q -m "cuda or gpu" tests/test_cuda_backend.py \
     tests/test_cuda_fast_launch.py tests/test_cuda_compile.py -rA --tb=short \
