@@ -5,9 +5,35 @@ import pytest
 
 SIMULATOR = os.environ.get("NUMBA_ENABLE_CUDASIM") == "1"
 
+# Under pytest-xdist (one worker per core) the OpenMP threads of Numba's parallel loops
+# wait passively, here and in the subprocesses the tests start: two processes whose
+# threads spin-wait on two cores slow each other down twelve-fold (a 5000-particle 2D
+# WCSPH step: 2.4 ms alone; 29.6 ms each, two at once; 4.3-4.7 ms each with passive
+# waiting; docs/performance.md). Read by OpenMP when Numba first loads it.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+
+#: the test files that take longest on 2 cores (CPU pass, then simulator pass), longest
+#: first. ``pytest -n auto --dist loadfile`` runs each file on one worker and hands out
+#: files in collection order: starting the long ones first lets the workers end together.
+LONGEST_FIRST = ("test_validation.py", "test_cuda_backend.py", "test_neighbour_lists.py",
+                 "test_checkpoint.py", "test_solvers.py", "test_cuda_compile.py",
+                 "test_periodic.py", "test_emitters.py", "test_bench_tables.py")
+
+
+def pytest_configure(config):
+    """Keep the collection order for pytest-xdist's files (it would otherwise hand out the
+    files with the most tests first, whatever they cost)."""
+    if hasattr(config.option, "loadscopereorder"):
+        config.option.loadscopereorder = False
+
 
 def pytest_collection_modifyitems(config, items):
-    """`-m cuda` tests need a CUDA backend: the simulator or a real GPU."""
+    """Long files first (see LONGEST_FIRST); `-m cuda` tests need a CUDA backend: the
+    simulator or a real GPU."""
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable
     if SIMULATOR:
         skip = pytest.mark.skip(reason="full-size GPU test: needs a real GPU, not the simulator")
         for item in items:
@@ -31,23 +57,3 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261213)
-
-
-@pytest.fixture(scope="session")
-def quick_validation(tmp_path_factory):
-    """``sphnumba validate --quick --solver wcsph`` on the CPU, run once per session:
-    (report folder, its results.json, the command's CompletedProcess). WCSPH only: the
-    implicit solvers have their own slow tests (tests/test_solvers.py)."""
-    import json
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    out = tmp_path_factory.mktemp("validate") / "report"
-    proc = subprocess.run([sys.executable, "-m", "sphnumba.cli", "validate", "--quick",
-                           "--solver", "wcsph", "--report", str(out)],
-                          cwd=Path(__file__).resolve().parents[1], capture_output=True,
-                          text=True, timeout=900)
-    data = json.loads((out / "results.json").read_text()) if (out / "results.json").exists() \
-        else None
-    return out, data, proc

@@ -1,5 +1,5 @@
 """The validation suite: report writer, tolerance checks and exit status, observed order,
-probes on hand-built states, and ``sphnumba validate --quick`` end to end (slow)."""
+probes on hand-built states (``sphnumba validate --quick`` end to end: test_validation.py)."""
 
 import csv
 import dataclasses
@@ -460,18 +460,3 @@ def test_hydrostatic_profile_averages_every_step_for_implicit_solvers(monkeypatc
         assert metrics[key] == pytest.approx(expected, rel=1e-9), key
     # the interpolant is a different field from the particle values
     assert abs(metrics["profile_rms"] / metrics["profile_rms_particles"] - 1) > 0.01
-
-
-# -- end to end ------------------------------------------------------------------------
-
-@pytest.mark.slow
-def test_validate_quick_end_to_end(quick_validation):
-    out, data, proc = quick_validation
-    assert proc.returncode == 0, proc.stderr[-4000:]
-    assert data["passed"] and all(r["error"] is None for r in data["runs"])
-    names = {c["name"] for c in data["cases"]}
-    assert names == set(all_cases())
-    for c in data["cases"]:  # every case ran every quick resolution
-        res = sorted(r["resolution"] for r in data["runs"] if r["case"] == c["name"])
-        assert res == sorted(c["resolutions"]["quick"])
-    assert (out / "report.md").read_text().count("![") >= 3 * len(names)

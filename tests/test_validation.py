@@ -1,9 +1,45 @@
-"""Validation cases at coarse resolution, read from the one ``validate --quick`` run of
-the session (the ``quick_validation`` fixture; marked slow, they still run in CI)."""
+"""``sphnumba validate --quick --solver wcsph`` end to end, and the validation cases at
+coarse resolution read from that one run (marked slow; they still run in CI). The run and
+every test that reads it live in this one file, so that ``pytest -n auto --dist loadfile``
+runs it once, on one worker."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
+from sphnumba.validation import all_cases
+
 pytestmark = pytest.mark.slow
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def quick_validation(tmp_path_factory):
+    """The quick validation on the CPU, WCSPH only (the implicit solvers have their own
+    slow tests in tests/test_solvers.py): (report folder, its results.json, the command's
+    CompletedProcess)."""
+    out = tmp_path_factory.mktemp("validate") / "report"
+    proc = subprocess.run([sys.executable, "-m", "sphnumba.cli", "validate", "--quick",
+                           "--solver", "wcsph", "--report", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=900)
+    data = json.loads((out / "results.json").read_text()) if (out / "results.json").exists() \
+        else None
+    return out, data, proc
+
+
+def test_validate_quick_end_to_end(quick_validation):
+    out, data, proc = quick_validation
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert data["passed"] and all(r["error"] is None for r in data["runs"])
+    names = {c["name"] for c in data["cases"]}
+    assert names == set(all_cases())
+    for c in data["cases"]:  # every case ran every quick resolution
+        res = sorted(r["resolution"] for r in data["runs"] if r["case"] == c["name"])
+        assert res == sorted(c["resolutions"]["quick"])
+    assert (out / "report.md").read_text().count("![") >= 3 * len(names)
 
 
 def _metrics(data, case, resolution):

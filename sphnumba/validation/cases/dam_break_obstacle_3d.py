@@ -33,7 +33,7 @@ RHO0 = 1000.0
 H = WATER_DEPTH  # the length and height scale [m]
 P_SCALE = RHO0 * G * H  # the pressure scale rho0 g H [Pa]
 T_SCALE = math.sqrt(H / G)  # the time scale sqrt(H / g) [s]
-T_END = {"quick": 1.5, "full": 6.0}  # s
+T_END = {"quick": 1.0, "full": 6.0}  # s
 SAMPLE = 0.0025  # s between probe samples
 SMOOTH = 0.05  # s, width of the moving average applied to pressures (about 0.2 t*)
 #: uncertainty of the experiment's time origin (the door's release): 0.2 in
