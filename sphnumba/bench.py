@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import gc
 import json
 import platform
 import time
@@ -68,7 +69,13 @@ def _device_memory(be) -> int | None:
     if be.NAME != "cuda":
         return None
     try:
-        free, total = be.cuda.current_context().get_memory_info()
+        # the previous configuration's arrays: collected, and numba-cuda's deferred frees
+        # done, or the difference to the next reading goes negative (session 12: -405
+        # bytes per particle for the second simulation of a process)
+        gc.collect()
+        ctx = be.cuda.current_context()
+        ctx.deallocations.clear()
+        free, total = ctx.get_memory_info()
         return total - free
     except Exception:
         return None

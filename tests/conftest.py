@@ -8,8 +8,8 @@ SIMULATOR = os.environ.get("NUMBA_ENABLE_CUDASIM") == "1"
 # Under pytest-xdist (one worker per core) the OpenMP threads of Numba's parallel loops
 # wait passively, here and in the subprocesses the tests start: two processes whose
 # threads spin-wait on two cores slow each other down twelve-fold (a 5000-particle 2D
-# WCSPH step: 2.4 ms alone; 29.6 ms each, two at once; 4.3-4.7 ms each with passive
-# waiting; docs/performance.md). Read by OpenMP when Numba first loads it.
+# WCSPH step: 1.9 ms alone; 23-24 ms each, two at once; 3.0-3.1 ms each with passive
+# waiting; benchmarks/concurrent_processes.py). Read by OpenMP when Numba first loads it.
 if os.environ.get("PYTEST_XDIST_WORKER"):
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 

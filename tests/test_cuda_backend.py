@@ -139,7 +139,6 @@ def test_implicit_solver_step_equals_cpu(solver, dtype):
     opts = {"min_iterations": k, "max_iterations": k}
     a = s.Simulation(sc, solver=solver, backend="cpu", dtype=dtype, solver_options=opts)
     b = s.Simulation(sc, solver=solver, backend="cuda", dtype=dtype, solver_options=opts)
-    dt = a.dt
     da, db = a.step(), b.step()
     assert da["iterations"] == db["iterations"] == k
     fa, fb = a.fields(), b.fields()
@@ -153,18 +152,18 @@ def test_implicit_solver_step_equals_cpu(solver, dtype):
         assert db["error"] == pytest.approx(da["error"], rel=1e-9, abs=1e-15)
         return
     assert rel("pos") <= 1e-5
-    # float32 rounding of the pressures (eps p_max per iteration, k iterations) over the
-    # kernel support gives accelerations differing by ~ k eps p_max / (rho0 h); PCISPH's
-    # update p += delta (rho* - rho0) also carries the rounding of the predicted density,
-    # eps rho0, times delta (Solenthaler & Pajarola 2009, eq. 8: ~ rho0^2 / (dt^2 m^2 ...),
-    # 2.6 Pa per kg/m^3 here, 8x eps p_max); 10x allowed
-    eps = np.finfo(np.float32).eps
-    dp = eps * np.abs(fa["p"]).max()
-    if solver == "pcisph":
-        dp += a.solver.delta_dt2 / dt**2 * eps * sc.fluid.rho0
-    bound = 10 * k * dp / (sc.fluid.rho0 * sc.h) * dt
+    # float32 rounding, measured: the same step on the CPU in float64 (x) gives the
+    # rounding error |cpu - x| of this step's float32 sums; |gpu - cpu| <= |gpu - x| +
+    # |cpu - x|, and the GPU's sums (another order, fused multiply-adds) may round up to
+    # twice as far as the CPU's, hence 3 |cpu - x|. (An a-priori bound from eps p_max
+    # misses IISPH's main term: the rounding of rho_adv, eps rho0, enters each sweep
+    # times omega / a_ii, about 60 eps p_max here; measured on an H200, session 12:
+    # |gpu - cpu| = 4.7e-6 m/s against |cpu - x| = 5.3e-6 m/s.)
+    x = s.Simulation(sc, solver=solver, backend="cpu", dtype="float64", solver_options=opts)
+    x.step()
+    rounding = np.abs(fa["vel"] - x.fields()["vel"]).max()
     dv = np.abs(fa["vel"] - fb["vel"]).max()
-    assert dv <= bound + 1e-5 * np.abs(fa["vel"]).max(), (dv, bound)
+    assert dv <= 3 * rounding, (dv, rounding)
 
 
 @pytest.mark.gpu

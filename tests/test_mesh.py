@@ -10,7 +10,6 @@ import meshio
 import numba
 import numpy as np
 import pytest
-import pyvista as pv
 
 import sphnumba as sph
 from sphnumba.physics.kernels import kernel_shape, lattice_moments
@@ -18,6 +17,10 @@ from sphnumba.scene.mesh import MeshError, MeshWarning, read_mesh
 from sphnumba.scene.poisson import nearest_distance
 from sphnumba.scene.sampling import FIRST_DISTANCE
 from sphnumba.scene.solids import Solid, placed_points, solid_samples
+
+# the test meshes are built with pyvista (the GPU machines lack it; the CUDA tests are
+# elsewhere)
+pv = pytest.importorskip("pyvista", reason="pyvista (a dependency of sphnumba) is not installed")
 
 
 @pytest.fixture(scope="module", autouse=True)
