@@ -24,6 +24,7 @@ import pytest
 import sphnumba as s
 from sphnumba import checkpoint as ck
 from sphnumba.cli import main
+from sphnumba.physics import params as P
 from sphnumba.solvers import SOLVERS
 from sphnumba.solvers.wcsph import WCSPH
 
@@ -364,12 +365,20 @@ def test_cuda_restore_is_exact_and_steps_on_alike(tmp_path):
     for name, v in saved["fluid"].items():
         assert same_bits(b.fluid.host(name), v), name
     assert (b.t, b.dt, b.step_count) == (a.t, a.dt, a.step_count)
-    for _ in range(3):
+    steps, dt = 3, a.dt
+    for _ in range(steps):
         a.step()
         b.step()
     fa, fb = a.fields(), b.fields()
-    for k in ("pos", "vel", "rho"):
+    for k in ("pos", "rho"):
         np.testing.assert_allclose(fb[k], fa[k], rtol=1e-5, atol=1e-6 * np.abs(fa[k]).max())
+    # velocities: the float32 rounding of the density (eps rho0) goes through the Tait
+    # slope c0^2 into the pressure gradient, ~ c0^2 eps dt / h a step (10x allowed, as in
+    # test_cuda_backend.py::test_one_step_equals_cpu), over the steps compared; an H100
+    # (session 12) differed by 6.8e-7 m/s, above 1e-6 of the largest speed
+    c0_sq = 7 * a.prm_host[P.TAIT_B] / a.scene.fluid.rho0
+    bound = steps * 10 * c0_sq * np.finfo(np.float32).eps * dt / a.scene.h
+    assert np.abs(fb["vel"] - fa["vel"]).max() <= bound
 
 
 def test_resume_names_the_observers_it_cannot_rebuild(tmp_path, capsys):
