@@ -318,6 +318,7 @@ class Simulation:
         self.neigh.update()
         self._mark("neighbours")
         diag = self.solver.accelerations(dt)
+        dt = diag.get("dt", dt)  # shorter where the pressure solve had to halve it
         f = self.fluid
         self.be.integrate(f.n, f["pos"], f["vel"], f["acc"], self.dtype(dt), self.lo_dev,
                           self.hi_dev, self.stats)

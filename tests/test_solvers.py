@@ -314,3 +314,36 @@ def test_pressure_limit_switches_off_with_none_or_false():
     tight = s.Simulation(sc, solver="iisph", solver_options={"pressure_cfl": 0.01})
     limit = 0.01 * sc.h / np.sqrt(9.81 * 1.0)
     assert tight.solver.time_step(0.0, 0.0) == pytest.approx(limit, rel=1e-12)
+
+
+def test_pcisph_halves_a_step_whose_solve_misses_the_tolerance():
+    """A step whose solve misses max_error is solved again at dt / 2 (``halvings``
+    times at most): the step then meets the tolerance unless it used every halving,
+    and the time advanced is the halved step. The dam break at cfl 1 with 5
+    iterations a step misses 1 % in most steps without it."""
+
+    def run(halvings):
+        sim = s.Simulation(s.make_case("dam-break-2d", dx=0.05), solver="pcisph", cfl=1.0,
+                           solver_options={"max_iterations": 5, "halvings": halvings})
+        rows = []
+        while sim.t < 0.6:
+            t0 = sim.t
+            d = sim.step()
+            rows.append((d["dt"], sim.t - t0, d["halvings"], d["error"]))
+        return np.array(rows)
+
+    plain, halved = run(0), run(2)
+    assert (plain[:, 2] == 0).all()
+    assert (plain[:, 3] > 1e-2).sum() > len(plain) // 2  # the case is hard enough
+    for r in (plain, halved):
+        np.testing.assert_allclose(r[:, 1], r[:, 0], rtol=1e-12)  # dt is what was advanced
+    missed = halved[:, 3] > 1e-2
+    assert (halved[missed, 2] == 2).all()  # a step misses only after both halvings
+    assert missed.sum() <= 0.1 * (plain[:, 3] > 1e-2).sum()
+
+
+def test_halvings_must_be_a_small_count():
+    sc = s.make_case("dam-break-2d", dx=0.1)
+    for bad in (-1, 1.5, True, 11):
+        with pytest.raises(ValueError, match="halvings"):
+            s.Simulation(sc, solver="pcisph", solver_options={"halvings": bad})

@@ -46,6 +46,11 @@ class IncompressibleSolver(Solver):
             raise ValueError(f"pressure_cfl (time-step limit on the pressure's speed "
                              f"sqrt(p/rho0)) must lie in (0, 2], or be None (false in a "
                              f"scene file) to switch the limit off; got {pc!r}")
+        h = options.get("halvings", 0)
+        if not isinstance(h, (int, np.integer)) or isinstance(h, bool) or not 0 <= h <= 10:
+            raise ValueError(f"halvings (how often a step whose pressure solve misses "
+                             f"max_error is solved again at half the time step) must be an "
+                             f"integer in 0..10, got {h!r}")
         if options["min_iterations"] > options["max_iterations"]:
             raise ValueError(f"min_iterations ({options['min_iterations']}) exceeds "
                              f"max_iterations ({options['max_iterations']})")
@@ -156,7 +161,9 @@ class IncompressibleSolver(Solver):
 
     # -- the step ----------------------------------------------------------------------
     def accelerations(self, dt: float) -> dict:
-        """Density, a_adv, the pressure solve, acc = a_adv + a_p; returns diagnostics."""
+        """Density, a_adv, the pressure solve, acc = a_adv + a_p; returns diagnostics,
+        among them the step ``dt`` [s] the pressure was solved for (``dt`` halved
+        ``halvings`` times where the solve missed its tolerance)."""
         s = self.sim
         f = s.fluid
         self.density_pass()
@@ -166,7 +173,20 @@ class IncompressibleSolver(Solver):
                          *self.walk_grid_args, *self.walk_boundary_args, s.walls["pr2"],
                          s.wall_vel)
         s._mark("forces")
-        it, mean, top = self.solve_pressure(s.dtype(dt))
+        # a solve that misses max_error is solved again at half the step, up to
+        # ``halvings`` times (solvers whose solve starts afresh each call; never under a
+        # fixed dt): nothing but the pressure depends on dt before the integration
+        halvings = self.options.get("halvings", 0) if s.fixed_dt is None else 0
+        halved, iterations = 0, 0
+        while True:
+            it, mean, top = self.solve_pressure(s.dtype(dt))
+            iterations += it
+            error = mean if self.error_kind == "mean" else top
+            if (error <= self.options["max_error"] or halved >= halvings
+                    or not (math.isfinite(mean) and math.isfinite(top))):
+                break
+            dt, halved = 0.5 * dt, halved + 1
+        it = iterations
         s._mark("pressure")
         self.add(f.n, f["acc"], self.acc_p)
         s._mark("forces")
@@ -178,9 +198,8 @@ class IncompressibleSolver(Solver):
                 f"step {s.step_count + 1} (t = {s.t:.6g} s, dt = {dt:.3g} s) after {it} "
                 "iterations. Reduce the time step (cfl) or check the scene for overlapping "
                 "or isolated particles.")
-        error = mean if self.error_kind == "mean" else top
         converged = error <= self.options["max_error"]
         if not converged:
             self.unconverged_steps += 1
         return {"iterations": it, "error": error, "error_mean": mean, "error_max": top,
-                "converged": converged}
+                "converged": converged, "dt": dt, "halvings": halved}

@@ -86,7 +86,9 @@ MODE_DAMPING = 2.0 / 3.0
 class PCISPH(IncompressibleSolver):
     """PCISPH: options max_error (max compression, default 1 %), max_iterations (50),
     min_iterations (3, as in Solenthaler & Pajarola), pressure_cfl (dt <= pressure_cfl
-    h / sqrt(g D0), D0 the starting fluid's depth; default 0.5, None: off)."""
+    h / sqrt(g D0), D0 the starting fluid's depth; default 0.5, None: off), halvings
+    (2: a step whose solve misses max_error in max_iterations is solved again, from
+    p = 0, at half the step, up to twice; 0: off)."""
 
     name = "pcisph"
     warm_pressure = False
@@ -95,8 +97,13 @@ class PCISPH(IncompressibleSolver):
     # column at rest exactly (wall force / weight 0.973 -> 1.000 at H/dx = 40), which
     # removes a +7 % bottom-pressure bias of plain mirroring under PCISPH
     wall_model = "hydrostatic_mirror"
+    # halvings 2: the 3D dam break at a/4 (stability case dam-break-3d-long) met the far
+    # wall in a step that reached 1.32 % after 50 iterations (66 to reach 1 %) and
+    # raised the kinetic energy by 60 % (100 % at 66); the same run at 0.75 x dt
+    # passed. A solve from p = 0 depends on dt alone, so the step is solved again at
+    # dt / 2 before anything moves
     defaults = {**IncompressibleSolver.defaults, "max_error": 1e-2, "max_iterations": 50,
-                "min_iterations": 3}
+                "min_iterations": 3, "halvings": 2}
 
     def __init__(self, sim, **options):
         super().__init__(sim, **options)
