@@ -46,11 +46,6 @@ class IncompressibleSolver(Solver):
             raise ValueError(f"pressure_cfl (time-step limit on the pressure's speed "
                              f"sqrt(p/rho0)) must lie in (0, 2], or be None (false in a "
                              f"scene file) to switch the limit off; got {pc!r}")
-        h = options.get("halvings", 0)
-        if not isinstance(h, (int, np.integer)) or isinstance(h, bool) or not 0 <= h <= 10:
-            raise ValueError(f"halvings (how often a step whose pressure solve misses "
-                             f"max_error is solved again at half the time step) must be an "
-                             f"integer in 0..10, got {h!r}")
         if options["min_iterations"] > options["max_iterations"]:
             raise ValueError(f"min_iterations ({options['min_iterations']}) exceeds "
                              f"max_iterations ({options['max_iterations']})")
@@ -174,8 +169,9 @@ class IncompressibleSolver(Solver):
                          s.wall_vel)
         s._mark("forces")
         # a solve that misses max_error is solved again at half the step, up to
-        # ``halvings`` times (solvers whose solve starts afresh each call; never under a
-        # fixed dt): nothing but the pressure depends on dt before the integration
+        # ``halvings`` times (an option only of solvers whose solve starts afresh each
+        # call, ``warm_pressure = False``; never under a fixed dt): nothing but the
+        # pressure depends on dt before the integration
         halvings = self.options.get("halvings", 0) if s.fixed_dt is None else 0
         halved, iterations = 0, 0
         while True:

@@ -105,6 +105,15 @@ class PCISPH(IncompressibleSolver):
     defaults = {**IncompressibleSolver.defaults, "max_error": 1e-2, "max_iterations": 50,
                 "min_iterations": 3, "halvings": 2}
 
+    @classmethod
+    def validate_options(cls, options: dict) -> None:
+        super().validate_options(options)
+        h = options["halvings"]
+        if not isinstance(h, (int, np.integer)) or isinstance(h, bool) or not 0 <= h <= 10:
+            raise ValueError(f"halvings (how often a step whose pressure solve misses "
+                             f"max_error is solved again at half the time step) must be an "
+                             f"integer in 0..10, got {h!r}")
+
     def __init__(self, sim, **options):
         super().__init__(sim, **options)
         feat = self._features()
