@@ -52,7 +52,7 @@ OBSERVER_TYPES: dict[str, type] = {"HDF5Writer": HDF5Writer}
 #: Simulation attributes whose ``state_dict()`` / ``load_state_dict()`` a checkpoint saves
 #: and restores (state outside the registered particle fields); an attribute a
 #: Simulation lacks, or without ``state_dict``, is skipped
-STATEFUL: list[str] = ["solver", "step_log", "emitters"]
+STATEFUL: list[str] = ["solver", "step_log", "emitters", "outflow"]
 
 
 class CheckpointError(ValueError):
@@ -309,10 +309,12 @@ def load_state(sim, data: dict, path: str | os.PathLike = "checkpoint") -> None:
     Call it after construction (which primes the solver), never before."""
     path = Path(path)
     run = data["header"]["run"]
-    emitters = getattr(sim, "emitters", None)
-    if emitters is not None and "emitters" in data["state"]:
-        # emitted particles: the saved fluid may hold more than the new run's first layer
-        emitters.prepare_restore(sim, data["state"]["emitters"])
+    # emitted and removed particles: the saved fluid may hold more or fewer particles
+    # than the new run starts with (emitters first: they grow the capacity)
+    for name in ("emitters", "outflow"):
+        part = getattr(sim, name, None)
+        if part is not None and name in data["state"]:
+            part.prepare_restore(sim, data["state"][name])
     if (run["n_fluid"], run["n_wall"]) != (sim.n_fluid, sim.n_wall):
         raise CheckpointError(f"{path} holds {run['n_fluid']} fluid and {run['n_wall']} wall "
                               f"particles, this simulation {sim.n_fluid} and {sim.n_wall}")

@@ -92,6 +92,8 @@ class Simulation:
     checkpointer = None
     #: the scene's emitters at run time (``sphnumba.emission.EmitterSet``), None without
     emitters = None
+    #: the scene's outflow (``sphnumba.outflow.Outflow``), None unless Scene.outflow
+    outflow = None
 
     def __init__(self, scene: Scene, solver: str = "wcsph", backend: str = "cpu",
                  neighbours: str = "zsort", dtype=None, dt: float | None = None,
@@ -145,6 +147,10 @@ class Simulation:
 
             self.emitters = EmitterSet(scene, built.n_fluid)
         self._setup_state(built)
+        if scene.outflow:
+            from .outflow import Outflow
+
+            self.outflow = Outflow(self.fluid)
         if self.emitters is not None:
             self.emitters.start(self)
         self.neigh = NeighbourSearch(self.be, self.grid, neighbours, self.fluid, self.dtype,
@@ -325,7 +331,8 @@ class Simulation:
         vmax2, amax2, bad = (float(x) for x in self.be.to_host(self.stats))
         self._mark("integrate")
         if bad > 0 or not (math.isfinite(vmax2) and math.isfinite(amax2)):
-            self._fail(int(bad))
+            if self.outflow is None or not self.outflow.remove(self):
+                self._fail(int(bad))
         vmax, amax = math.sqrt(vmax2), math.sqrt(amax2)
         moved = vmax * dt
         if self._shift is not None:
@@ -462,5 +469,8 @@ class Simulation:
             "h": self.scene.h,
             "n_fluid": self.n_fluid,
             "n_wall": self.n_wall,
+            **({} if self.outflow is None else {
+                "outflow_removed": self.outflow.removed,
+                "outflow_mass_removed": self.outflow.mass_removed}),
             **self.options,
         }

@@ -6,7 +6,8 @@ Volume-of-Fluid based simulation method for wave impact problems", J. Comput. Ph
 "Test-case 2: 3D dambreaking", release 1.1, 2006). Coordinates: x along the tank from
 the wall the water runs towards, y across it, z up, origin at that wall's bottom corner.
 
-- tank 3.22 x 1.0 x 1.0 m, open at the top;
+- tank 3.22 x 1.0 x 1.0 m, open at the top: water splashing over its walls leaves
+  the domain and is removed (``Scene(outflow=True)``);
 - water 1.228 m long, 1.0 m wide and 0.55 m deep against the far wall (x from 1.992 m),
   at rest, released at t = 0 (the door is not modelled);
 - a box 0.161 (x) x 0.403 (y) x 0.161 (z) m on the floor, x from 0.6635 to 0.8245 m,
@@ -56,10 +57,11 @@ def centre_line(dx: float) -> float:
 def marin_dam_break(dx: float | None = None, **kw) -> Scene:
     """The MARIN dam break with a box (see the module docstring) at spacing ``dx`` [m]
     (default 0.55 m / 20). Defaults as the other dam breaks: alpha = 0.02 (also against
-    the walls); c0 = 10 x Ritter's front speed 2 sqrt(g H) (with H = 0.55 m)."""
+    the walls); c0 = 10 x Ritter's front speed 2 sqrt(g H) (with H = 0.55 m); outflow on."""
     dx = dx or WATER_DEPTH / 20
     kw.setdefault("fluid", Fluid(alpha=0.02))
     kw.setdefault("max_speed", 2.0 * math.sqrt(9.81 * WATER_DEPTH))
+    kw.setdefault("outflow", True)
     s = Scene(dim=3, dx=dx, name="dam-break-obstacle-3d", **kw)
     length, width, height = tank_size(dx)
     s.add_tank(lo=(0.0, 0.0, 0.0), hi=(length, width, height), open=("top",))

@@ -157,7 +157,9 @@ class Scene:
     (``add_emitter``, ``sphnumba.scene.emitters``); obstacles: solid boxes of wall
     particles standing in the flow (``add_obstacle``, ``sphnumba.scene.obstacles``);
     periodic: axes ("x", "y", "z") along which the domain is a period
-    (``set_periodic``, ``sphnumba.scene.periodic``).
+    (``set_periodic``, ``sphnumba.scene.periodic``); outflow: fluid particles that leave
+    the domain are removed (water splashing out of an open tank) instead of stopping the
+    run with an error (``sphnumba.outflow``).
     """
 
     dim: int
@@ -177,6 +179,7 @@ class Scene:
     emitters: list = field(default_factory=list)
     obstacles: list[BoxObstacle] = field(default_factory=list)
     periodic: tuple[str, ...] = ()
+    outflow: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.dim, numbers.Integral) or isinstance(self.dim, bool) \
@@ -221,6 +224,8 @@ class Scene:
         for e in emitters:
             self.add_emitter(e)
         self.periodic = periodic_names(self.periodic, self.dim)
+        if not isinstance(self.outflow, bool):
+            raise SceneError(f"Scene.outflow must be True or False, got {self.outflow!r}")
 
     # -- building ---------------------------------------------------------------
     def _box(self, name: str, lo, hi) -> tuple[tuple[float, ...], tuple[float, ...]]:

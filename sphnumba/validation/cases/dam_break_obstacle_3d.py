@@ -184,6 +184,7 @@ def run(dx: float, mode: str, sim_kw: dict):
     sim = s.Simulation(scene, **kw)
     probes = MarinProbes(dx)
     sim.add_observer(probes, every_time=SAMPLE)
+    mass = float(sim.fluid.host("m").sum())
     wall_time = timed_run(sim, T_END[mode])
     t = np.array(probes.t)
     m = measured()
@@ -209,6 +210,7 @@ def run(dx: float, mode: str, sim_kw: dict):
                                  - REF["h3_arrival"])
     metrics["p1_impact_err"] = first_crossing(t, smooth["P1"], IMPACT_LEVEL) - REF["p1_impact"]
     metrics["p1_peak"] = float(smooth["P1"].max()) / P_SCALE
+    metrics["mass_out"] = sim.outflow.mass_removed / mass
     return finish(sim, metrics, series, wall_time)
 
 
@@ -255,6 +257,8 @@ def _metrics() -> tuple[Metric, ...]:
                           f"(record's own bound {tol[name]:.4f})"))
     out.append(Metric("p1_peak", f"P1 peak of the moving average / (rho0 g H) (experiment "
                                  f"{REF['p1_peak'] / P_SCALE:.2f})", error=False))
+    out.append(Metric("mass_out", "mass splashed out of the open tank (removed at the "
+                                  "domain's edge) / the water's mass", error=False))
     return tuple(out)
 
 
@@ -281,8 +285,10 @@ wall particles (the tank walls' boundary model, one-way coupled). WCSPH with
 alpha = 0.02 (also against the walls) as in the 2D dam breaks, c0 = 10 x 2 sqrt(g H)
 (Ritter's front speed), adaptive time step for every solver; PCISPH with
 max_dt = {PCISPH_MAX_DT_CFL} h / (2 sqrt(g H)) (with the default 10 ms its first step
-blew the water up). The tank's sides and the water block are rounded to whole spacings
-(the depth is exact: 0.55 m / dx is whole at every resolution). Quick runs stop at
+blew the water up). The tank is open at the top: water that splashes over its walls
+leaves the domain and is removed (`Scene(outflow=True)`, `sphnumba.outflow`); the report
+gives the mass that left. The tank's sides and the water block are rounded to whole
+spacings (the depth is exact: 0.55 m / dx is whole at every resolution). Quick runs stop at
 {T_END['quick']} s (the impact on the box, the first arrivals at H2 and H3), full runs
 at {T_END['full']} s as the benchmark asks.
 
