@@ -16,7 +16,7 @@ import numpy as np
 
 import sphnumba as s
 
-from ...probes import kernel_pressure_at, wall_pressure_at, water_height_at
+from ...probes import kernel_pressure_at_points, wall_pressure_at, water_height_at
 from ...scene.marin import (
     BOX_X,
     HEIGHT_PROBES,
@@ -141,29 +141,55 @@ class MarinProbes:
         self.values: dict[str, list[float]] = {n: [] for n in
                                                HEIGHTS + PRESSURES + tuple(
                                                    f"{p}_kernel" for p in PRESSURES)}
-        self._floor = None
+        self._walls = None
+
+    @staticmethod
+    def _near(pos: np.ndarray, y: float, reach: float) -> tuple[np.ndarray, np.ndarray]:
+        """Indices of the particles within ``reach`` [m] (across and along the tank) of a
+        height probe's line, and of those within ``reach`` of the box face's sensors.
+        Particles farther away have no weight in any probe, so the probes read the same
+        from these subsets (one pass over the fields instead of one per probe)."""
+        across = np.abs(pos[1] - y) < reach
+        line = np.zeros(pos.shape[1], dtype=bool)
+        for x in HEIGHT_PROBES.values():
+            line |= np.abs(pos[0] - x) < reach
+        face = (np.abs(pos[0] - BOX_X[1]) < reach) & (pos[2] < max(PRESSURE_PROBES.values())
+                                                      + reach)
+        return np.flatnonzero(across & line), np.flatnonzero(across & face)
 
     def __call__(self, sim) -> None:
         sc = sim.scene
         f = sim.fluid
-        pos, p, mass = f.host("pos"), f.host("p"), f.host("m")
-        vol = mass / f.host("rho")
-        vol_rest = mass / sc.fluid.rho0
-        w = sim.wall_fields()
-        if self._floor is None:  # the walls never move: select the floor once
-            self._floor = w["pos"][2] < 0.0
-        fpos, fvol = w["pos"][:, self._floor], w["vol"][self._floor]
+        reach = 1.01 * sc.support
+        if self._walls is None:  # the walls never move: select their probe subsets once
+            w = sim.wall_fields()
+            lines, face = self._near(w["pos"], self.y, reach)
+            floor = lines[w["pos"][2][lines] < 0.0]
+            self._walls = dict(floor_pos=w["pos"][:, floor], floor_vol=w["vol"][floor],
+                               face=face, face_pos=w["pos"][:, face])
+            wall_p = w["p"]
+        else:
+            sim.solver.refresh_wall_pressure()
+            wall_p = sim.walls.host("p")
+        wl = self._walls
+        face_p = wall_p[wl["face"]]
+        pos = f.host("pos")
+        lines, face = self._near(pos, self.y, reach)
+        mass, p, rho = f.host("m"), f.host("p"), f.host("rho")
         self.t.append(float(sim.t))
+        lpos, lvol_rest = pos[:, lines], mass[lines] / sc.fluid.rho0
         for name, x in HEIGHT_PROBES.items():
-            self.values[name].append(water_height_at(pos, vol_rest, (x, self.y), sc.h, 0.0,
-                                                     sc.kernel, wall_pos=fpos, wall_vol=fvol))
-        for name, z in PRESSURE_PROBES.items():
-            point = (BOX_X[1], self.y, z)
+            self.values[name].append(water_height_at(lpos, lvol_rest, (x, self.y), sc.h, 0.0,
+                                                     sc.kernel, wall_pos=wl["floor_pos"],
+                                                     wall_vol=wl["floor_vol"]))
+        points = np.array([[BOX_X[1], self.y, z] for z in PRESSURE_PROBES.values()]).T
+        kernel_p = kernel_pressure_at_points(pos[:, face], p[face], mass[face] / rho[face],
+                                             points, sc.h, sc.kernel)
+        for k, name in enumerate(PRESSURES):
             # the box face at x = 0.8245 m: the normal from the water into the box is -x
-            self.values[name].append(wall_pressure_at(w["pos"], w["p"], point, (-1.0, 0.0, 0.0),
-                                                      sc.dx, sc.h))
-            self.values[f"{name}_kernel"].append(kernel_pressure_at(pos, p, vol, point, sc.h,
-                                                                    sc.kernel))
+            self.values[name].append(wall_pressure_at(wl["face_pos"], face_p, points[:, k],
+                                                      (-1.0, 0.0, 0.0), sc.dx, sc.h))
+            self.values[f"{name}_kernel"].append(float(kernel_p[k]))
 
     def series(self, name: str) -> np.ndarray:
         """The samples of probe ``name`` (H in m, P in Pa)."""
