@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sphnumba as s
-from sphnumba.probes import wall_pressure_at
+from sphnumba.probes import kernel_pressure_at, wall_pressure_at, water_height_at
 from sphnumba.scene import SceneError
 from sphnumba.scene.marin import (
     BOX_HEIGHT,
@@ -146,13 +146,13 @@ def coarse_run(coarse_scene):
         depths.append((x.t, float(tank), float(box)))
 
     sim.add_observer(check, every_time=0.05)
-    sim.run(T_COARSE)  # a particle leaving the domain would raise SimulationError
+    sim.run(T_COARSE)  # the scene's outflow would remove a particle that left: n_fluid
     return sim, probes, mass0, n0, depths
 
 
 def test_coarse_run_conserves_mass_and_stays_in_the_tank(coarse_run):
     sim, _, mass0, n0, depths = coarse_run
-    assert sim.n_fluid == n0
+    assert sim.n_fluid == n0 and sim.outflow.removed == 0
     assert float(np.sum(sim.fluid.host("m"))) == pytest.approx(mass0, rel=1e-12)
     # the walls push back through the density, not as a hard constraint: a particle may
     # pass a face by a fraction of a spacing (here up to about 0.6 dx), but one a whole
@@ -189,3 +189,27 @@ def test_coarse_run_wave_arrives_when_physics_allows(coarse_run):
     assert np.all(np.abs(p1[t < reach]) < 1e-9)
     assert case_module.first_crossing(t, case_module.moving_average(
         t, p1, case_module.SMOOTH), case_module.IMPACT_LEVEL) < T_COARSE
+
+
+def test_probes_read_what_the_probe_functions_read_over_every_particle(coarse_run):
+    # MarinProbes hands each probe only the particles near it (walls chosen once): the
+    # readings must equal the probe functions' over all particles, to summation rounding
+    sim, probes, _, _, _ = coarse_run
+    probes(sim)
+    sc, f, w = sim.scene, sim.fluid, sim.wall_fields()
+    pos, mass = f.host("pos"), f.host("m")
+    vol = mass / f.host("rho")
+    floor = w["pos"][2] < 0.0
+    y = centre_line(sc.dx)
+    for name, x in HEIGHT_PROBES.items():
+        full = water_height_at(pos, mass / sc.fluid.rho0, (x, y), sc.h, 0.0, sc.kernel,
+                               wall_pos=w["pos"][:, floor], wall_vol=w["vol"][floor])
+        assert probes.values[name][-1] == pytest.approx(full, rel=1e-12, abs=1e-15), name
+    for name, z in case_module.PRESSURE_PROBES.items():
+        point = (BOX_X[1], y, z)
+        wall = wall_pressure_at(w["pos"], w["p"], point, (-1.0, 0.0, 0.0), sc.dx, sc.h)
+        kern = kernel_pressure_at(pos, f.host("p"), vol, point, sc.h, sc.kernel)
+        assert probes.values[name][-1] == pytest.approx(wall, rel=1e-12), name
+        assert probes.values[f"{name}_kernel"][-1] == pytest.approx(kern, rel=1e-9,
+                                                                    abs=1e-9), name
+    assert abs(probes.values["P1"][-1]) > 100.0  # the water presses on the box by then

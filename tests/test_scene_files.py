@@ -80,7 +80,8 @@ def test_scene_with_every_optional_field_round_trips(tmp_path):
     scene = s.Scene(dim=3, dx=0.1, h_factor=1.7, kernel="wendland_c2",
                     fluid=s.Fluid(rho0=997.0, nu=1e-6, alpha=0.1, wall_alpha=0.0, wall_nu=2e-6),
                     domain=((-1.0, -1.0, -1.0), (3.0, 2.0, 3.0)), gravity=(0.5, 0.0, -9.0),
-                    c0=33.3, max_speed=3.1, name='odd "name" \\ with\nnewline\t\x01 é')
+                    c0=33.3, max_speed=3.1, outflow=True,
+                    name='odd "name" \\ with\nnewline\t\x01 é')
     scene.add_tank(lo=(0, 0, 0), hi=(1, 1, 1), open=(), layers=2)
     scene.add_tank(lo=(1.5, 0, 0), hi=(1.9, 0.5, 1), open=("top", "x-"))
     scene.add_block(lo=(0, 0, 0), hi=(0.5, 1, 0.5), hydrostatic=False)
@@ -179,6 +180,7 @@ ERRORS = [
     (("dim",), 2.0, "dim", "must be the integer 2 or 3"),
     (("dim",), 4, "dim", "must be the integer 2 or 3"),
     (("blocks", 0, "hydrostatic"), 1, "blocks[0].hydrostatic", "true or false"),
+    (("outflow",), "yes", "outflow", "true or false"),
     (("tanks", 0, "layers"), 2.5, "tanks[0].layers", "integer in [1, 10]"),
     (("tanks", 0, "open"), "top", "tanks[0].open", "list of sides"),
     (("tanks", 0, "open"), ["roof"], "tanks[0].open[0]", "must be one of"),

@@ -14,6 +14,7 @@ last axis up)::
     max_speed = 4.0                    # optional expected top speed [m/s]
     domain = { lo = [..], hi = [..] }  # optional box particles stay in [m]
     periodic = ["x"]                   # optional axes along which the domain is a period
+    outflow = false                    # true: particles leaving the domain are removed
     [fluid]      rho0 [kg/m^3], nu [m^2/s], alpha, wall_alpha, wall_nu [m^2/s] (optional)
     [[blocks]]   lo, hi [m], hydrostatic (bool)            fluid boxes
     [[tanks]]    lo, hi [m], open (sides), layers (1..10)  box tanks of wall particles
@@ -121,7 +122,7 @@ def _run_settings(t: Table) -> RunSettings:
 
 # -- the scene ------------------------------------------------------------------------
 _TOP_KEYS = ("format", "name", "dim", "dx", "h_factor", "kernel", "gravity", "c0",
-             "max_speed", "domain", "periodic", "fluid", "blocks", "tanks", "obstacles",
+             "max_speed", "domain", "periodic", "outflow", "fluid", "blocks", "tanks", "obstacles",
              "solids", "vortex",
              "emitters", "run")
 _SCENE_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scene)}
@@ -334,6 +335,8 @@ def _scene_from_data(data, base: Path, limits: Limits) -> SceneFile:
         d["domain"] = _box(dom, dim)
     if t.get("periodic") is not None:
         d["periodic"] = _periodic(t, dim, dom is not None)
+    if t.get("outflow") is not None:
+        d["outflow"] = boolean("outflow", t.get("outflow"))
     d["fluid"] = _fluid(t)
     d["blocks"] = [dict(zip(("lo", "hi"), _box(b, dim, dx), strict=True),
                         hydrostatic=boolean(b.at("hydrostatic"), b.get("hydrostatic", True)))
@@ -612,6 +615,7 @@ COMMENTS = {
     "max_speed": "expected largest flow speed [m/s]",
     "domain.lo": "box particles must stay in [m]",
     "periodic": "axes along which the domain is a period",
+    "outflow": "remove particles that leave the domain (else an error)",
     "fluid.rho0": "rest density [kg/m^3]",
     "fluid.nu": "kinematic viscosity [m^2/s], 0 = off",
     "fluid.alpha": "artificial viscosity, 0 .. 1",
@@ -646,7 +650,7 @@ COMMENTS = {
 
 HEADER = f"""sphnumba scene file (format {FORMAT}); SI units, the last axis points up.
 Run it with: sphnumba run THIS_FILE.toml   (options given there override [run])
-Optional keys not shown: c0, max_speed, domain = {{ lo = [...], hi = [...] }}, periodic,
+Optional keys not shown: c0, max_speed, domain = {{ lo = [...], hi = [...] }}, periodic, outflow,
 fluid.wall_alpha, fluid.wall_nu, tanks.layers, run.dt, run.dtype, [run.solver_options],
 [[obstacles]], [[solids]], [vortex], [[emitters]] (see sphnumba/scene/files.py)."""
 
@@ -712,6 +716,8 @@ def scene_file_data(scene: Scene, run: RunSettings, base_dir: str | os.PathLike 
         out["domain"] = {"lo": list(d["domain"][0]), "hi": list(d["domain"][1])}
     if d.get("periodic"):
         out["periodic"] = list(d["periodic"])
+    if d.get("outflow"):
+        out["outflow"] = True
     out["fluid"] = {k: v for k, v in d["fluid"].items() if v is not None}
     out["blocks"] = [{"lo": list(b["lo"]), "hi": list(b["hi"]), "hydrostatic": b["hydrostatic"]}
                      for b in d["blocks"]]
