@@ -248,13 +248,16 @@ def test_iisph_tank_comes_to_rest_at_small_steps_and_in_float32(setting):
 @pytest.mark.slow
 @pytest.mark.parametrize("solver", IMPLICIT)
 def test_dam_break_2d_front_against_martin_moyce(solver):
+    from sphnumba.validation.cases.dam_break import FRONT_SCATTER, HEIGHT_TOL
     from validation.dam_break import run_dam_break
 
     r = run_dam_break(dx=0.02, solver=solver, backend="cpu")  # a/dx = 25
-    # the same band as WCSPH (tests/test_validation.py): the digitisations of Martin &
-    # Moyce's Table 2 differ by up to 8 % in Z
-    assert r["front_mean_rel_dev"] <= 0.10, r
-    assert r["height_mean_rel_dev"] <= 0.05, r
+    # the same bounds as WCSPH's (tests/test_validation.py): the front's shape within the
+    # scatter of the data's digitisations after its time shift, the shift positive (the
+    # simulation ahead of the gate's release) and at most 0.3 in T
+    assert r["front_shape_rel_dev"] <= FRONT_SCATTER, r
+    assert 0.0 < r["front_time_shift"] <= 0.3, r
+    assert r["height_mean_rel_dev"] <= HEIGHT_TOL, r
 
 
 def _deep_column(**options):

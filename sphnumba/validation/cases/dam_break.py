@@ -22,6 +22,16 @@ SURGE = "martin_moyce_1952_table2_surge_n2_2.csv"
 HEIGHT = "martin_moyce_1952_table6_height_n2_2.csv"
 SURGE_FIG = ("pysph_martin_moyce_n2_2_a1.125in_surge.csv",
              "pysph_martin_moyce_n2_2_a2.25in_surge.csv")
+#: the water: artificial viscosity alpha = 0.02 in the fluid and free-slip walls. The
+#: experiment's boundary layer, about a / sqrt(Re) with Re = sqrt(g a) a / nu ~ 4e4 for
+#: its a = 2.25 in, is below dx at every resolution run here, so the walls exert no
+#: resolved friction. The artificial viscosity against the walls (the scenes' default)
+#: is a friction of order alpha h c0 that vanishes with dx: it slowed the front at
+#: coarse dx and held a lip of water 3-5 dx high up the back wall (WCSPH's height error
+#: 2.5 % at a/dx = 25, 5.6 % at 200 on the H100; free slip: 1.4-1.8 % at 25-200 on the
+#: CPU). PCISPH bursts near the floor with free-slip walls from a/dx = 100 on
+#: (validation/README.md)
+FLUID = s.Fluid(alpha=0.02, wall_alpha=0.0)
 #: uncertainty of the experiment's time origin in T = t sqrt(2g/a): digitisations and
 #: gate-release corrections of this experiment differ by 0.1-0.2 (Lethe shifts by 0.175)
 TIME_ORIGIN = 0.2
@@ -48,11 +58,36 @@ def front_position(pos: np.ndarray, dx: float) -> float:
     return float((filled[-1] + 1) * dx) if filled.size else 0.0
 
 
-def column_height(pos: np.ndarray, dx: float) -> float:
-    """Height [m] of the fluid at the back wall: the highest particle with x < dx, plus
-    dx/2."""
-    sel = pos[0] < dx
-    return float(pos[-1][sel].max() + 0.5 * dx) if sel.any() else 0.0
+#: the column-height band at the back wall, in dx: the kernel support 2h of h = 1.3 dx.
+#: The top particle of the column drifts up to 4.5 dx away from the wall while the
+#: column falls (a/dx = 200), so the band of one dx the case used before read a lower
+#: particle, or none, in bursts: dips of half the column at a/dx = 200 (GPU, session 5)
+COLUMN_BAND = 2.6
+
+
+def column_height(pos: np.ndarray, dx: float, band: float = COLUMN_BAND) -> float:
+    """Height [m] of the fluid at the back wall (x = 0, floor at 0): the top of the fluid
+    connected to the floor within ``band`` dx of the wall.
+
+    The band's particles are binned along the height in bins of dx; the height is the
+    top edge of the last occupied bin reached from the floor without crossing two empty
+    bins in a row, never a stray particle thrown up along the wall (the same rule as
+    ``front_position``).
+    """
+    sel = pos[0] < band * dx
+    if not sel.any():
+        return 0.0
+    y = pos[-1][sel]
+    bins = np.floor(y / dx).astype(int)
+    bins = bins[bins >= 0]
+    if bins.size == 0:
+        return 0.0
+    occupied = np.zeros(bins.max() + 3, dtype=bool)
+    occupied[bins] = True
+    gaps = np.flatnonzero(~occupied[:-1] & ~occupied[1:])
+    end = gaps[0] if gaps.size else occupied.size
+    filled = np.flatnonzero(occupied[:end])
+    return float((filled[-1] + 1) * dx) if filled.size else 0.0
 
 
 def _tolerances() -> tuple[float, float, float]:
@@ -137,7 +172,7 @@ def run(dx: float, mode: str, sim_kw: dict):
 def run_dam_break_case(dx: float, sim_kw: dict, t_end: float | None = None):
     """The case's run, with an optional end time [s] (default: 1.02 x the time of the
     last tabulated front point)."""
-    scene = s.make_case("dam-break-2d", dx=dx)
+    scene = s.make_case("dam-break-2d", dx=dx, fluid=FLUID)
     g = float(np.linalg.norm(scene.gravity))
     a = A_DAM
     t_end = t_end or end_time(a, g)
@@ -169,10 +204,12 @@ def _height_refs() -> list[Series]:
 
 DESCRIPTION = f"""\
 The Martin & Moyce (1952) n^2 = 2 column (a = 0.5 m wide, 2a high) against the left wall
-of an open tank 6a long, WCSPH alpha = 0.02 (also against the walls), run to the last
+of an open tank 6a long, alpha = 0.02 in the fluid, free-slip walls (the experiment's
+boundary layer is thinner than dx at every resolution here), run to the last
 tabulated front point (T = 3.33, before the far wall). Front: leading edge of the fluid
 connected to the column along the floor (bins of dx within 2 dx of the floor; two empty
-bins end it). Column height: highest particle within dx of the back wall, plus dx/2.
+bins end it). Column height: the top of the fluid connected to the floor within 2.6 dx
+(the kernel support) of the back wall, by the same rule along the height.
 Deviations are means over the table's points (T > 0) of |sim / exp - 1|; the front's
 time shift is the shift of the simulated Z(T) that best fits the table (positive: the
 simulation runs ahead), and its shape deviation what remains after it.
