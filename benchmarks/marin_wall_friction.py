@@ -32,18 +32,11 @@ def main() -> None:
     ap.add_argument("--mode", default="full", choices=("quick", "full"))
     ap.add_argument("--resolutions", type=int, nargs="+", default=[20, 30, 40])
     a = ap.parse_args()
-    make_case = s.make_case
-
-    def patched(name, **kw):
-        if name == "dam-break-obstacle-3d":
-            kw["fluid"] = s.Fluid(alpha=a.alpha, wall_alpha=a.wall_alpha)
-        return make_case(name, **kw)
-
-    s.make_case = patched
+    fluid = s.Fluid(alpha=a.alpha, wall_alpha=a.wall_alpha)
     rows = []
     for res in a.resolutions:
         t0 = time.perf_counter()
-        out = case.run(H / res, a.mode, dict(solver=a.solver, backend=a.backend))
+        out = case.run(H / res, a.mode, dict(solver=a.solver, backend=a.backend), fluid=fluid)
         m = {k: round(v, 5) for k, v in out.metrics.items()}
         rows.append((res, out.metrics))
         print(json.dumps(dict(resolution=res, alpha=a.alpha, wall_alpha=a.wall_alpha,

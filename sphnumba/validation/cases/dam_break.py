@@ -37,6 +37,21 @@ FLUID = s.Fluid(alpha=0.02, wall_alpha=0.0)
 TIME_ORIGIN = 0.2
 
 
+def _connected_extent(coords: np.ndarray, dx: float) -> float:
+    """Far edge [m] of the bins of dx along one axis that ``coords`` [m] occupy, walked
+    from 0 and ended by the first two empty bins in a row (a gap of 2 dx); 0 for none."""
+    bins = np.floor(coords / dx).astype(int)
+    bins = bins[bins >= 0]
+    if bins.size == 0:
+        return 0.0
+    occupied = np.zeros(bins.max() + 3, dtype=bool)
+    occupied[bins] = True
+    gaps = np.flatnonzero(~occupied[:-1] & ~occupied[1:])
+    end = gaps[0] if gaps.size else occupied.size
+    filled = np.flatnonzero(occupied[:end])
+    return float((filled[-1] + 1) * dx) if filled.size else 0.0
+
+
 def front_position(pos: np.ndarray, dx: float) -> float:
     """Leading edge [m] of the fluid connected to the column along the floor.
 
@@ -45,17 +60,7 @@ def front_position(pos: np.ndarray, dx: float) -> float:
     empty bins in a row (a gap of 2 dx ends the connected fluid), never the farthest
     stray particle.
     """
-    x, y = pos[0], pos[-1]
-    near = x[y < 2 * dx]
-    if near.size == 0:
-        return 0.0
-    bins = np.floor(near / dx).astype(int)
-    occupied = np.zeros(max(bins.max(), 0) + 3, dtype=bool)
-    occupied[bins[bins >= 0]] = True
-    gaps = np.flatnonzero(~occupied[:-1] & ~occupied[1:])
-    end = gaps[0] if gaps.size else occupied.size
-    filled = np.flatnonzero(occupied[:end])
-    return float((filled[-1] + 1) * dx) if filled.size else 0.0
+    return _connected_extent(pos[0][pos[-1] < 2 * dx], dx)
 
 
 #: the column-height band at the back wall, in dx: the kernel support 2h of h = 1.3 dx.
@@ -74,20 +79,7 @@ def column_height(pos: np.ndarray, dx: float, band: float = COLUMN_BAND) -> floa
     bins in a row, never a stray particle thrown up along the wall (the same rule as
     ``front_position``).
     """
-    sel = pos[0] < band * dx
-    if not sel.any():
-        return 0.0
-    y = pos[-1][sel]
-    bins = np.floor(y / dx).astype(int)
-    bins = bins[bins >= 0]
-    if bins.size == 0:
-        return 0.0
-    occupied = np.zeros(bins.max() + 3, dtype=bool)
-    occupied[bins] = True
-    gaps = np.flatnonzero(~occupied[:-1] & ~occupied[1:])
-    end = gaps[0] if gaps.size else occupied.size
-    filled = np.flatnonzero(occupied[:end])
-    return float((filled[-1] + 1) * dx) if filled.size else 0.0
+    return _connected_extent(pos[-1][pos[0] < band * dx], dx)
 
 
 def _tolerances() -> tuple[float, float, float]:

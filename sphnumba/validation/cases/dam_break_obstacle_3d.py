@@ -200,10 +200,12 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x * x)))
 
 
-def run(dx: float, mode: str, sim_kw: dict):
+def run(dx: float, mode: str, sim_kw: dict, fluid: s.Fluid | None = None):
     """Run the MARIN dam break at spacing ``dx`` [m] to T_END[mode]; returns the
-    CaseRun."""
-    scene = s.make_case("dam-break-obstacle-3d", dx=dx)
+    CaseRun. ``fluid``: the water (None: the scene's, alpha = 0.02 also against the
+    walls; ``benchmarks/marin_wall_friction.py`` passes free-slip walls)."""
+    extra = {} if fluid is None else {"fluid": fluid}
+    scene = s.make_case("dam-break-obstacle-3d", dx=dx, **extra)
     kw = dict(sim_kw)
     if kw.get("solver") == "pcisph" and "max_dt" not in kw:
         kw["max_dt"] = PCISPH_MAX_DT_CFL * scene.h / (2.0 * math.sqrt(G * H))
