@@ -247,11 +247,11 @@ def test_kernel_probe_reads_the_hydrostatic_pressure(hydrostatic_lattice, x, y):
     assert abs(got - RHO * G * (DEPTH - y)) < 0.05 * RHO * G * DX
 
 
-def shepard_dense(pos, p, vol, points, h):
+def shepard_dense(pos, p, vol, points, h, kernel="cubic_spline"):
     """The Shepard-normalised interpolant by a dense sum over every (point, particle) pair:
     the reference for the cell-grid version."""
     r = np.sqrt(np.sum((points[:, :, None] - pos[:, None, :]) ** 2, axis=0))
-    w = np.where(r < 2 * h, kernel_weights(r, h, dim=pos.shape[0]), 0.0) * vol
+    w = np.where(r < 2 * h, kernel_weights(r, h, kernel, dim=pos.shape[0]), 0.0) * vol
     den = w.sum(axis=1)
     return np.where(den > 0, (w @ p) / np.where(den > 0, den, 1.0), 0.0)
 
@@ -446,7 +446,7 @@ def test_hydrostatic_profile_averages_every_step_for_implicit_solvers(monkeypatc
     def profile_rms(samples, smooth):
         p, rho, pos = (np.mean([x[k] for x in samples], axis=0) for k in range(3))
         if smooth:  # the dense-sum interpolant, independent of the case's cell grid
-            p = shepard_dense(pos, p, m / rho, pos, sim.scene.h)
+            p = shepard_dense(pos, p, m / rho, pos, sim.scene.h, sim.scene.kernel)
         return float(np.sqrt(np.mean((p - np.maximum(p_b - rho0 * g * pos[1], 0.0)) ** 2))
                      / (rho0 * g * H_TANK))
 

@@ -10,7 +10,8 @@ pressure's error from a linear fit of the last frames' pressures (the validation
 ``p_bottom_err``, from frames only). One JSON line a sample, one a run.
 
 The variants differ in the scene (``--kernel``, ``--h-factor``, ``--alpha``) and the
-Simulation (``--solver``, ``--dtype``, ``--option KEY=VALUE`` for the solver). Example:
+Simulation (``--solver``, ``--dtype``, ``--option KEY=VALUE`` for the solver, ``--sim
+KEY=VALUE`` for any other Simulation keyword). Example:
 
     python validation/hydrostatic_lattice.py --res 80 160 --backend cuda --dtype float32
 """
@@ -36,13 +37,13 @@ def _value(text: str):
 
 def run(res: int, dim: int, solver: str, backend: str, dtype: str, kernel: str,
         h_factor: float, alpha: float, options: dict, t_end: float, every: float,
-        window: float) -> dict:
+        window: float, sim_kw: dict | None = None) -> dict:
     """One tank at H/dx = ``res``; prints the samples and returns the run's summary."""
     fluid = s.Fluid(alpha=alpha)
     scene = s.make_case(f"hydrostatic-tank-{dim}d", dx=H_TANK / res, kernel=kernel,
                         h_factor=h_factor, fluid=fluid)
     sim = s.Simulation(scene, solver=solver, backend=backend, dtype=getattr(np, dtype),
-                       solver_options=options or None)
+                       solver_options=options or None, **(sim_kw or {}))
     f0 = sim.fields()
     start = f0["pos"][:, np.argsort(f0["id"])].astype(np.float64)
     up = dim - 1
@@ -52,7 +53,8 @@ def run(res: int, dim: int, solver: str, backend: str, dtype: str, kernel: str,
     width = 1.0
     p_ref_b = g * float(f0["m"].sum()) / width ** (dim - 1)
     tag = dict(res=res, dim=dim, solver=solver, backend=backend, dtype=dtype,
-               kernel=kernel, h_factor=h_factor, alpha=alpha, options=options)
+               kernel=kernel, h_factor=h_factor, alpha=alpha, options=options,
+               sim=sim_kw or {})
     last: dict = {}
     fits: list[float] = []
 
@@ -106,14 +108,17 @@ def main() -> None:
     ap.add_argument("--alpha", type=float, default=0.25, help="the case's default: 0.25")
     ap.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                     help="solver option (JSON value), repeatable")
+    ap.add_argument("--sim", action="append", default=[], metavar="KEY=VALUE",
+                    help="Simulation keyword (JSON value, e.g. max_dt=3e-4), repeatable")
     ap.add_argument("--t-end", type=float, default=2.0)
     ap.add_argument("--every", type=float, default=0.1)
     ap.add_argument("--window", type=float, default=0.5)
     a = ap.parse_args()
     options = {k: _value(v) for k, v in (o.split("=", 1) for o in a.option)}
+    sim_kw = {k: _value(v) for k, v in (o.split("=", 1) for o in a.sim)}
     for res in a.res:
         run(res, a.dim, a.solver, a.backend, a.dtype, a.kernel, a.h_factor, a.alpha,
-            options, a.t_end, a.every, a.window)
+            options, a.t_end, a.every, a.window, sim_kw)
 
 
 if __name__ == "__main__":

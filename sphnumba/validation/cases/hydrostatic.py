@@ -28,10 +28,25 @@ from ..measure import finish, timed_run
 
 WIDTH = 1.0  # the tank is 1 m wide (1 x 1 m in 3D)
 FRAME = 0.05  # s between samples
+# The 2D tank runs the Wendland C2 kernel at h = 2 dx. With the cubic spline at h = 1.3 dx
+# the square lattice at rest rearranges by itself: its interior particles moved 0.075 /
+# 0.96 / 1.37 spacings (RMS) by t = 2 s at H/dx = 80 / 160 / 320 (H100, float32;
+# float64 delays it, 0.40 spacings at 160), and the rearranged lattice's density
+# scatter (2.6e-4) put the bottom pressure 1.5 % high. The Wendland kernels do not pair
+# (Dehnen & Aly 2012, MNRAS 425, 1068): the same runs moved 0.010 spacings,
+# bottom pressure -0.04 / -0.06 % at 160 / 320 (validation/hydrostatic_lattice.py,
+# docs/gpu.md, session 15). PCISPH and IISPH gain too up to H/dx = 160 (PCISPH ran
+# through 160, where with the cubic spline it threw a particle out of the tank), but at
+# 320 both still fail with it (sphnumba issue 6). The 3D tank runs 1 s and keeps the
+# library's default.
+SCENE_KW = {2: dict(kernel="wendland_c2", h_factor=2.0), 3: {}}
 
 DESCRIPTION = """\
 Water H = 1 m deep at rest in an open tank 1 m wide (1 x 1 m in 3D), started from the
-hydrostatic density, WCSPH with artificial viscosity alpha = 0.25 (the case's default).
+hydrostatic density, WCSPH with artificial viscosity alpha = 0.25 (the case's default);
+in 2D with the Wendland C2 kernel at h = 2 dx (the cubic spline's square lattice
+rearranges by itself at H/dx >= 160 within the 2 s and biases the pressure by 1.5 %),
+in 3D with the cubic spline at h = 1.3 dx.
 Measured over the last part of the run (2D: t = 1.5 .. 2 s; 3D: 0.7 .. 1 s), over its
 frames (every 0.05 s) unless said otherwise:
 
@@ -208,7 +223,7 @@ def _frame_numbers(sim, p_ref_b: float, g: float) -> dict:
 def run_hydrostatic_case(dim: int, dx: float, t_end: float, window: float,
                          sim_kw: dict) -> tuple:
     """Run the tank; returns (metrics, series, sim, wall time [s])."""
-    scene = s.make_case(f"hydrostatic-tank-{dim}d", dx=dx)
+    scene = s.make_case(f"hydrostatic-tank-{dim}d", dx=dx, **SCENE_KW[dim])
     sim = s.Simulation(scene, **sim_kw)
     g = float(np.linalg.norm(scene.gravity))
     rho0 = scene.fluid.rho0
