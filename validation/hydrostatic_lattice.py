@@ -74,9 +74,9 @@ def run(res: int, dim: int, solver: str, backend: str, dtype: str, kernel: str,
                     rho_noise=float(np.sqrt(np.mean(rel ** 2))),
                     u_max=float(speed.max()))
         print(json.dumps(last), flush=True)
-        if x.t >= t_end - window - 1e-9:
-            y, p = pos[up], f["p"][o].astype(np.float64)
-            keep = (y > 2 * scene.h) & (y < y.max() - 3 * scene.h)
+        y, p = pos[up], f["p"][o].astype(np.float64)
+        keep = (y > 2 * scene.h) & (y < y.max() - 3 * scene.h)
+        if x.t >= t_end - window - 1e-9 and keep.sum() > 2:
             fits.append(float(np.polyfit(y[keep], p[keep], 1)[1]))
 
     sim.add_observer(sample, every_time=every)

@@ -36,10 +36,18 @@ FRAME = 0.05  # s between samples
 # (Dehnen & Aly 2012, MNRAS 425, 1068): the same runs moved 0.010 spacings,
 # bottom pressure -0.04 / -0.06 % at 160 / 320 (validation/hydrostatic_lattice.py,
 # docs/gpu.md, session 15). PCISPH and IISPH gain too up to H/dx = 160 (PCISPH ran
-# through 160, where with the cubic spline it threw a particle out of the tank), but at
-# 320 both still fail with it (sphnumba issue 6). The 3D tank runs 1 s and keeps the
-# library's default.
+# through 160, where with the cubic spline it threw a particle out of the tank). The 3D
+# tank runs 1 s and keeps the library's default.
 SCENE_KW = {2: dict(kernel="wendland_c2", h_factor=2.0), 3: {}}
+# With it, at H/dx = 320 the implicit solvers' mean-error stop lets the first solves end
+# after 2 sweeps (the compression sits in the floor rows, diluted by 320 rows): IISPH's
+# column fell through the floor within 0.1 s, PCISPH threw a particle over the wall.
+# A floor on the sweeps carries them through (H100, session 15: IISPH 10, PCISPH 6).
+# PCISPH then passes every check at 320; IISPH runs but keeps ringing (u_rms 1.3 % of
+# sqrt(g H) to the end, floor +2.0 %). Without the Chebyshev acceleration IISPH also ran
+# through, its last frames' bottom fit -0.07 % (not yet run in this case)
+IMPLICIT_2D = {"pcisph": {"solver_options": {"min_iterations": 6}},
+               "iisph": {"solver_options": {"min_iterations": 10}}}
 
 DESCRIPTION = """\
 Water H = 1 m deep at rest in an open tank 1 m wide (1 x 1 m in 3D), started from the
@@ -364,6 +372,7 @@ def _make(dim: int) -> Case:
             Metric("ke_over_potential", "kinetic over potential energy"),
         ),
         primary="p_floor_err",
+        solver_settings=IMPLICIT_2D if dim == 2 else {},
         plots=(
             Plot("profile", "time-averaged pressure profile (SPH interpolant, row means)",
                  "y / H", "p / (rho0 g H)", _analytic_profile, markers_only=True),

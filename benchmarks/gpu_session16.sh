@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# What session 15 left unmeasured on a card. Parts, several in one call as a string:
+#   c  IISPH in the 2D tank at H/dx = 320 with Wendland C2, h = 2 dx: without the
+#      Chebyshev acceleration, alone and with the case's sweep floor (min_iterations 10),
+#      the two candidates for the case's IISPH setting (it rings with the floor alone)
+#   s  session 6's failing sequence: four 1M-particle simulations in one process, WCSPH
+#      on neighbour lists third (CUDA_ERROR_INVALID_ADDRESS_SPACE then; alone it runs)
+#   3  the 3D tank's lattice (1 s, H/dx = 60): cubic spline at 1.3 dx, Wendland at 2 dx
+# Logs under $OUT.
+source "$(dirname "$0")/gpu_setup.sh"
+L() {  # part, least seconds it needs, arguments of hydrostatic_lattice.py
+  local part=$1 secs=$2; shift 2
+  [ "$(left)" -lt "$secs" ] && { echo "== $part skipped: $(left) s left"; return; }
+  timeout $(( $(left) - 5 )) python validation/hydrostatic_lattice.py --backend cuda "$@" \
+    >> "$OUT/lattice-$part.txt" 2>&1
+  echo "== $part $* exit $?"; grep '"n_fluid"' "$OUT/lattice-$part.txt" | tail -n 1 \
+    | python -c "import sys, json; [print({k: v for k, v in json.loads(l).items() if k in ('res', 'kernel', 'options', 'steps', 'elapsed', 'end_disp', 'end_rho_noise', 'end_u_max', 'p_bottom_err', 'error')}) for l in sys.stdin]"
+}
+W=(--dtype float32 --kernel wendland_c2 --h-factor 2.0 --every 0.25)
+for part in $(echo "$what" | grep -o .); do
+  case "$part" in
+    c) L c 40 "${W[@]}" --res 320 --solver iisph --option chebyshev=null
+       L c 40 "${W[@]}" --res 320 --solver iisph --option chebyshev=null --option min_iterations=10 ;;
+    s) [ "$(left)" -lt 200 ] && { echo "== sequence skipped"; continue; }
+       timeout 190 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e6 --backend cuda \
+         --solver iisph iisph:neighbour_list=false wcsph wcsph:neighbour_list=true \
+         --warmup 0.02 --steps 10 > "$OUT/bench-sequence-1m.txt" 2>&1
+       echo "== sequence exit $?"; grep -E "^\| dam|Error|error" "$OUT/bench-sequence-1m.txt" | head ;;
+    3) L 3 120 --dim 3 --res 60 --t-end 1.0 --dtype float32
+       L 3 200 --dim 3 --res 60 --t-end 1.0 --dtype float32 --kernel wendland_c2 --h-factor 2.0 ;;
+    *) echo "unknown part $part"; exit 2 ;;
+  esac
+done
+echo "elapsed $(( $(date +%s) - T0 )) s"

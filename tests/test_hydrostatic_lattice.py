@@ -1,0 +1,32 @@
+"""The 2D hydrostatic tank's lattice with the Wendland C2 kernel at h = 2 dx, the validation
+case's 2D setting (validation/hydrostatic_lattice.py measures it)."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[1] / "validation" / "hydrostatic_lattice.py"
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("hydrostatic_lattice", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.slow
+def test_wendland_lattice_stays_put_and_carries_the_weight(capsys):
+    """WCSPH, H/dx = 40, float64, 2 s at rest: the interior particles stay within 0.05
+    spacings (RMS) of where they started (the H100 measured 0.010 at H/dx = 160 and 320;
+    the cubic spline moved 0.96 and 1.37 there) and the bottom pressure of the last
+    frames' fit is within 0.5 % of the column's weight (the issue's target for the floor).
+    """
+    out = _script().run(40, 2, "wcsph", "cpu", "float64", "wendland_c2", 2.0, 0.25, {},
+                        t_end=2.0, every=0.25, window=0.5)
+    first = capsys.readouterr().out.splitlines()[0]
+    assert '"disp": 0.0' in first  # the first sample is the start itself
+    assert out["error"] is None and out["end_t"] == pytest.approx(2.0)
+    assert out["end_disp"] < 0.05
+    assert abs(out["p_bottom_err"]) < 0.005
