@@ -30,3 +30,23 @@ def test_wendland_lattice_stays_put_and_carries_the_weight(capsys):
     assert out["error"] is None and out["end_t"] == pytest.approx(2.0)
     assert out["end_disp"] < 0.05
     assert abs(out["p_bottom_err"]) < 0.005
+
+
+def _lid_script():
+    path = SCRIPT.parent / "lone_particle_lid.py"
+    spec = importlib.util.spec_from_file_location("lone_particle_lid", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("solver", ["iisph", "pcisph"])
+def test_implicit_solvers_stop_a_lone_particle_before_the_lid(solver):
+    """A lone particle thrown at the lid at 8 m/s (free flight would carry it 2.8 m
+    above the lid) stays below the lid's first wall row: the implicit solvers enforce
+    the density wherever the particle is (measured 1.021 / 1.022 m against the row at
+    1.025 m; WCSPH reaches 1.038 m, validation/README.md, session 15)."""
+    lid = _lid_script()
+    top = lid.highest(solver, 8.0, t_end=0.4)
+    assert 1.0 - lid.DX < top < lid.ROW
