@@ -57,13 +57,14 @@ def tank_length(dx: float) -> float:
     return round(TANK_LENGTH * H_COLUMN / dx) * dx
 
 
-def wall_pressure_scene(dx: float) -> s.Scene:
-    """The Buchner (2002) tank at spacing ``dx`` [m] (see module docstring)."""
+def wall_pressure_scene(dx: float, fluid: s.Fluid | None = None) -> s.Scene:
+    """The Buchner (2002) tank at spacing ``dx`` [m] (see module docstring); ``fluid``
+    replaces the case's water (alpha = 0.02, also against the walls)."""
     H = H_COLUMN
     # the fastest flow is Ritter's dam-break front, 2 sqrt(g H) (the scene's default
     # guess, sqrt(2 g H), is lower): c0 = 10 x that
     u_max = 2.0 * math.sqrt(9.81 * H)
-    sc = s.Scene(dim=2, dx=dx, fluid=s.Fluid(alpha=0.02), max_speed=u_max,
+    sc = s.Scene(dim=2, dx=dx, fluid=fluid or s.Fluid(alpha=0.02), max_speed=u_max,
                  name="dam-break-buchner-2d")
     sc.add_tank(lo=(0.0, 0.0), hi=(tank_length(dx), WALL_HEIGHT * H), open=("top",))
     sc.add_block(lo=(0.0, 0.0), hi=(2 * H, H), hydrostatic=True)
@@ -127,10 +128,11 @@ def reference_numbers() -> dict:
 REF = reference_numbers()
 
 
-def run(dx: float, mode: str, sim_kw: dict):
-    """Run the Buchner dam break at spacing ``dx`` [m] to t* = 7.5; returns the CaseRun."""
+def run(dx: float, mode: str, sim_kw: dict, fluid: s.Fluid | None = None):
+    """Run the Buchner dam break at spacing ``dx`` [m] to t* = 7.5 (``fluid``: see
+    ``wall_pressure_scene``); returns the CaseRun."""
     H = H_COLUMN
-    scene = wall_pressure_scene(dx)
+    scene = wall_pressure_scene(dx, fluid)
     g = float(np.linalg.norm(scene.gravity))
     rho0 = scene.fluid.rho0
     point = (tank_length(dx), PROBE_HEIGHT * H)
