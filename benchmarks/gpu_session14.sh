@@ -7,7 +7,7 @@
 #   d  validate --full dam-break-2d       (session 5)
 #   b  validate --full dam-break-wall-pressure-2d (session 6)
 #   m  the MARIN dam break, IISPH, with free-slip walls (wall_alpha = 0) at H/dx = 20,
-#      30, 40 (benchmarks/marin_wall_friction.py)
+#      30, 40 (benchmarks/wall_friction.py)
 #   l  the 1M-particle 3D dam break, WCSPH on neighbour lists alone in its process
 #      (session 6's CUDA_ERROR_INVALID_ADDRESS_SPACE was the third simulation of one)
 # Writes logs and report folders (tarred) under $OUT.
@@ -28,7 +28,7 @@ for part in $(echo "$what" | grep -o .); do
     d) full dam-break-2d 100 ;;
     b) full dam-break-wall-pressure-2d 200 ;;
     m) [ "$(left)" -lt 120 ] && { echo "== marin skipped"; continue; }
-       timeout $(( $(left) - 10 )) python benchmarks/marin_wall_friction.py --backend cuda \
+       timeout $(( $(left) - 10 )) python benchmarks/wall_friction.py --backend cuda \
          --solver iisph --wall-alpha 0 --resolutions 20 30 40 > "$OUT/marin-free-slip.txt" 2>&1
        echo "== marin free slip exit $?"; grep -E "^\{|order|Error" "$OUT/marin-free-slip.txt" ;;
     l) [ "$(left)" -lt 90 ] && { echo "== lists 1M skipped"; continue; }

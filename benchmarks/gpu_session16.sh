@@ -7,7 +7,7 @@
 #      on neighbour lists third (CUDA_ERROR_INVALID_ADDRESS_SPACE then; alone it runs)
 #   3  the 3D tank's lattice (1 s, H/dx = 60): cubic spline at 1.3 dx, Wendland at 2 dx
 #   b  the Buchner wall-pressure case with free-slip walls (wall_alpha = 0), every solver,
-#      H/dx = 40 ... 320 (benchmarks/buchner_wall_friction.py): on the CPU at 40 and 80 it
+#      H/dx = 40 ... 320 (benchmarks/wall_friction.py): on the CPU at 40 and 80 it
 #      moved IISPH's impact from 0.44 / 0.29 late to 0.21 / 0.07 (validation/README.md)
 # Logs under $OUT.
 source "$(dirname "$0")/gpu_setup.sh"
@@ -33,8 +33,8 @@ for part in $(echo "$what" | grep -o .); do
        L 3 200 --dim 3 --res 60 --t-end 1.0 --dtype float32 --kernel wendland_c2 --h-factor 2.0 ;;
     b) for sv in iisph pcisph wcsph; do
          [ "$(left)" -lt 100 ] && { echo "== buchner $sv skipped"; continue; }
-         timeout $(( $(left) - 5 )) python benchmarks/buchner_wall_friction.py --backend cuda \
-           --wall-alpha 0 --solver $sv --resolutions 40 80 160 320 > "$OUT/buchner-free-slip-$sv.txt" 2>&1
+         timeout $(( $(left) - 5 )) python benchmarks/wall_friction.py --backend cuda \
+           --case dam-break-wall-pressure-2d --wall-alpha 0 --solver $sv --resolutions 40 80 160 320 > "$OUT/buchner-free-slip-$sv.txt" 2>&1
          echo "== buchner free slip $sv exit $?"
          grep '^{' "$OUT/buchner-free-slip-$sv.txt" | python -c "import sys, json; [print({k: v for k, v in json.loads(l).items() if k in ('resolution', 'wall_time', 'impact_time_err', 'plateau_rel_err', 'error')}) for l in sys.stdin]"
        done ;;

@@ -203,7 +203,7 @@ def _rms(x: np.ndarray) -> float:
 def run(dx: float, mode: str, sim_kw: dict, fluid: s.Fluid | None = None):
     """Run the MARIN dam break at spacing ``dx`` [m] to T_END[mode]; returns the
     CaseRun. ``fluid``: the water (None: the scene's, alpha = 0.02 also against the
-    walls; ``benchmarks/marin_wall_friction.py`` passes free-slip walls)."""
+    walls; ``benchmarks/wall_friction.py`` passes free-slip walls)."""
     extra = {} if fluid is None else {"fluid": fluid}
     scene = s.make_case("dam-break-obstacle-3d", dx=dx, **extra)
     kw = dict(sim_kw)
