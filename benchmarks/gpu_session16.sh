@@ -11,26 +11,18 @@
 #      moved IISPH's impact from 0.44 / 0.29 late to 0.21 / 0.07 (validation/README.md)
 # Logs under $OUT.
 source "$(dirname "$0")/gpu_setup.sh"
-L() {  # part, least seconds it needs, arguments of hydrostatic_lattice.py
-  local part=$1 secs=$2; shift 2
-  [ "$(left)" -lt "$secs" ] && { echo "== $part skipped: $(left) s left"; return; }
-  timeout $(( $(left) - 5 )) python validation/hydrostatic_lattice.py --backend cuda "$@" \
-    >> "$OUT/lattice-$part.txt" 2>&1
-  echo "== $part $* exit $?"; grep '"n_fluid"' "$OUT/lattice-$part.txt" | tail -n 1 \
-    | python -c "import sys, json; [print({k: v for k, v in json.loads(l).items() if k in ('res', 'kernel', 'options', 'steps', 'elapsed', 'end_disp', 'end_rho_noise', 'end_u_max', 'p_bottom_err', 'error')}) for l in sys.stdin]"
-}
 W=(--dtype float32 --kernel wendland_c2 --h-factor 2.0 --every 0.25)
 for part in $(echo "$what" | grep -o .); do
   case "$part" in
-    c) L c 40 "${W[@]}" --res 320 --solver iisph --option chebyshev=null
-       L c 40 "${W[@]}" --res 320 --solver iisph --option chebyshev=null --option min_iterations=10 ;;
+    c) lattice c 40 "${W[@]}" --res 320 --solver iisph --option chebyshev=null
+       lattice c 40 "${W[@]}" --res 320 --solver iisph --option chebyshev=null --option min_iterations=10 ;;
     s) [ "$(left)" -lt 200 ] && { echo "== sequence skipped"; continue; }
        timeout 190 python -m sphnumba.cli bench --case dam-break-3d --sizes 1e6 --backend cuda \
          --solver iisph iisph:neighbour_list=false wcsph wcsph:neighbour_list=true \
          --warmup 0.02 --steps 10 > "$OUT/bench-sequence-1m.txt" 2>&1
        echo "== sequence exit $?"; grep -E "^\| dam|Error|error" "$OUT/bench-sequence-1m.txt" | head ;;
-    3) L 3 120 --dim 3 --res 60 --t-end 1.0 --dtype float32
-       L 3 200 --dim 3 --res 60 --t-end 1.0 --dtype float32 --kernel wendland_c2 --h-factor 2.0 ;;
+    3) lattice 3 120 --dim 3 --res 60 --t-end 1.0 --dtype float32
+       lattice 3 200 --dim 3 --res 60 --t-end 1.0 --dtype float32 --kernel wendland_c2 --h-factor 2.0 ;;
     b) for sv in iisph pcisph wcsph; do
          [ "$(left)" -lt 100 ] && { echo "== buchner $sv skipped"; continue; }
          timeout $(( $(left) - 5 )) python benchmarks/wall_friction.py --backend cuda \

@@ -6,11 +6,12 @@ from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "validation" / "hydrostatic_lattice.py"
+SCRIPTS = Path(__file__).resolve().parents[1] / "validation"
 
 
-def _script():
-    spec = importlib.util.spec_from_file_location("hydrostatic_lattice", SCRIPT)
+def _script(name: str = "hydrostatic_lattice"):
+    """A validation script (validation/<name>.py) as a module."""
+    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -32,14 +33,6 @@ def test_wendland_lattice_stays_put_and_carries_the_weight(capsys):
     assert abs(out["p_bottom_err"]) < 0.005
 
 
-def _lid_script():
-    path = SCRIPT.parent / "lone_particle_lid.py"
-    spec = importlib.util.spec_from_file_location("lone_particle_lid", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("solver", ["iisph", "pcisph"])
 def test_implicit_solvers_stop_a_lone_particle_before_the_lid(solver):
@@ -47,6 +40,6 @@ def test_implicit_solvers_stop_a_lone_particle_before_the_lid(solver):
     above the lid) stays below the lid's first wall row: the implicit solvers enforce
     the density wherever the particle is (measured 1.021 / 1.022 m against the row at
     1.025 m; WCSPH reaches 1.038 m, validation/README.md, session 15)."""
-    lid = _lid_script()
+    lid = _script("lone_particle_lid")
     top = lid.highest(solver, 8.0, t_end=0.4)
     assert 1.0 - lid.DX < top < lid.ROW

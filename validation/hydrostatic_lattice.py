@@ -6,8 +6,9 @@ seconds: the interior particles' RMS displacement from where they started, in sp
 (``disp``; horizontal part ``disp_x``), the largest displacement, the largest speed, and
 the interior density's scatter about its row mean (``rho_noise``, relative: the part of
 the density error a lattice rearrangement adds). At the end it prints the bottom
-pressure's error from a linear fit of the last frames' pressures (the validation case's
-``p_bottom_err``, from frames only). One JSON line a sample, one a run.
+pressure's error from the validation case's linear fit (``bottom_fit``) of the last
+frames' pressures (the case's ``p_bottom_err``, from frames only). One JSON line a
+sample, one a run.
 
 The variants differ in the scene (``--kernel``, ``--h-factor``, ``--alpha``) and the
 Simulation (``--solver``, ``--dtype``, ``--option KEY=VALUE`` for the solver, ``--sim
@@ -26,6 +27,7 @@ import numpy as np
 
 import sphnumba as s
 from sphnumba.scene.cases import H_TANK
+from sphnumba.validation.cases.hydrostatic import bottom_fit
 
 
 def _value(text: str):
@@ -74,10 +76,8 @@ def run(res: int, dim: int, solver: str, backend: str, dtype: str, kernel: str,
                     rho_noise=float(np.sqrt(np.mean(rel ** 2))),
                     u_max=float(speed.max()))
         print(json.dumps(last), flush=True)
-        y, p = pos[up], f["p"][o].astype(np.float64)
-        keep = (y > 2 * scene.h) & (y < y.max() - 3 * scene.h)
-        if x.t >= t_end - window - 1e-9 and keep.sum() > 2:
-            fits.append(float(np.polyfit(y[keep], p[keep], 1)[1]))
+        if x.t >= t_end - window - 1e-9 and np.ptp(pos[up]) > 5 * scene.h:
+            fits.append(bottom_fit(x))  # the case's fit, over its interior
 
     sim.add_observer(sample, every_time=every)
     t0 = time.perf_counter()
