@@ -83,7 +83,12 @@ class Simulation:
     (``sphnumba.emission``); ``n_fluid`` is the current count. shifting: particle-shifting
     coefficient A (0: off; for flows without a free surface, see ``sphnumba.shifting``).
     Periodic scene axes (``Scene.set_periodic``) wrap positions after each step
-    (``sphnumba.periodic``).
+    (``sphnumba.periodic``). compensated: add each step's drift to the positions in
+    compensated (Kahan) form, keeping the rounding residual in the fluid field
+    ``pos_err`` [m], for float32 runs of slow flows that move a particle by a few units
+    in the last place per step. Off by default (None or False): in the float32
+    Poiseuille channel it cut IISPH's cross-flow by a quarter to a third but raised
+    PCISPH's by half (validation/README.md, session 18).
     """
 
     #: optional ``mark(phase)`` callable; the benchmark uses it to time phases
@@ -101,7 +106,7 @@ class Simulation:
                  density: str = "summation", skin: float = 0.0, rebuild_every: int = 1,
                  reorder_every: int = 10, clamp_negative_pressure: bool = True,
                  lattice_normalise: bool = True, solver_options: dict | None = None,
-                 shifting: float = 0.0):
+                 shifting: float = 0.0, compensated: bool | None = None):
         # every constructor argument but the scene, so that a checkpoint can rebuild the run
         self.init_args = {k: v for k, v in locals().items() if k not in ("self", "scene")}
         if not isinstance(scene, Scene):
@@ -130,6 +135,9 @@ class Simulation:
         self.clamp_negative_pressure = clamp_negative_pressure
         self.lattice_normalise = lattice_normalise
         self.shifting = check_shifting(shifting)
+        if compensated is not None and not isinstance(compensated, bool):
+            raise ValueError(f"compensated must be True, False or None, got {compensated!r}")
+        self.compensated = bool(compensated)
         self.options = dict(skin=skin, rebuild_every=rebuild_every, reorder_every=reorder_every)
 
         built = scene.build(compressible=cls.acoustic_cfl)
@@ -200,6 +208,9 @@ class Simulation:
         f.register("p", dtype=dt, permuted=self._solver_cls.warm_pressure, unit="Pa")
         f.register("m", built.fluid_mass, dtype=dt, unit="kg")
         f.register("id", np.arange(n, dtype=np.int32), dtype=np.int32)
+        if self.compensated:
+            f.register("pos_err", vector=True, dtype=dt, unit="m")
+        self._no_err = be.asarray(np.zeros((dim, 0), dtype=dt))
         if self.shepard:
             f.register("rho_sum", dtype=dt, permuted=False, unit="kg/m^d")
         sc = self.scene
@@ -315,6 +326,13 @@ class Simulation:
         if self.checkpointer is not None:  # last, so that it saves the observers' new state
             self.checkpointer.after_notify(self)
 
+    def position_residual(self):
+        """The compensated drift's residual [m] (the fluid's ``pos_err``, shaped like
+        ``pos``), or an array with no columns without compensation: what the integrator
+        and PCISPH's position prediction take. Fetch it anew each step: sorts swap the
+        fields' arrays."""
+        return self.fluid["pos_err"] if self.compensated else self._no_err
+
     # -- stepping --------------------------------------------------------------------
     def step(self) -> dict:
         """Advance one time step; returns the step's diagnostics."""
@@ -327,7 +345,7 @@ class Simulation:
         dt = diag.get("dt", dt)  # shorter where the pressure solve had to halve it
         f = self.fluid
         self.be.integrate(f.n, f["pos"], f["vel"], f["acc"], self.dtype(dt), self.lo_dev,
-                          self.hi_dev, self.stats)
+                          self.hi_dev, self.stats, self.position_residual())
         vmax2, amax2, bad = (float(x) for x in self.be.to_host(self.stats))
         self._mark("integrate")
         if bad > 0 or not (math.isfinite(vmax2) and math.isfinite(amax2)):
@@ -443,6 +461,7 @@ class Simulation:
         """Host copies of the fluid fields (pos, vel, rho, p, m, id, ...), in id order."""
         out = self.fluid.host_all()
         out.pop("rho_sum", None)
+        out.pop("pos_err", None)
         if sort_by_id:
             o = np.argsort(out["id"], kind="stable")
             out = {k: (v[:, o] if v.ndim == 2 else v[o]) for k, v in out.items()}

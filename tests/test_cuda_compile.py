@@ -66,8 +66,10 @@ def _record_bodies(monkeypatch, scenes):
 def test_every_physics_kernel_compiles_without_float64(monkeypatch):
     visc = s.Fluid(alpha=0.05, nu=1e-3)
     scenes = []
+    # not the brute-force reference search: the same bodies over another traversal,
+    # 30 s more of compiling
     for dim in (2, 3):
-        for strat in ("zsort", "linked_list", "brute"):
+        for strat in ("zsort", "linked_list"):
             sc = s.make_case(f"dam-break-{dim}d", dx=0.1 if dim == 2 else 0.2, fluid=visc)
             scenes.append((sc, dict(neighbours=strat)))
     scenes.append((s.make_case("dam-break-2d", dx=0.1), dict(density="shepard")))

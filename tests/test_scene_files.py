@@ -88,7 +88,7 @@ def test_scene_with_every_optional_field_round_trips(tmp_path):
     run = RunSettings(t_end=2.5, solver="wcsph", backend="cuda", neighbours="linked_list",
                       dtype="float32", dt=1e-4, cfl=0.3, force_cfl=0.2, max_dt=5e-3,
                       density="shepard", skin=0.02, rebuild_every=4, reorder_every=0,
-                      clamp_negative_pressure=False, lattice_normalise=False,
+                      clamp_negative_pressure=False, lattice_normalise=False, compensated=True,
                       output="out/run.h5", output_every=0.05)
     for fmt in ("toml", "json"):
         back = load_scene_file(save_scene_file(tmp_path / f"all.{fmt}", scene, run))

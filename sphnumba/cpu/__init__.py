@@ -14,7 +14,7 @@ from numba import njit, prange
 from .._jit import cpu_kernel_options
 from .._skeleton import body_arguments, skeleton_source
 from ..loops.traversal import particle_cell
-from ..physics.integrate import kick_drift
+from ..physics.integrate import kick_drift, kick_drift_compensated
 
 NAME = "cpu"
 _OPTS = cpu_kernel_options()
@@ -142,10 +142,13 @@ def permute_scalar(n, order, src, dst):
 
 
 @njit(**_OPTS)
-def integrate(n, pos, vel, acc, dt, lo, hi, stats):
+def integrate(n, pos, vel, acc, dt, lo, hi, stats, perr):
     """Symplectic Euler, v += a dt then x += v dt (thesis algorithm 4.2), and the step's
-    statistics: stats = [max |v|^2, max |a|^2, particles outside [lo, hi) or NaN]."""
+    statistics: stats = [max |v|^2, max |a|^2, particles outside [lo, hi) or NaN].
+    ``perr`` (the shape of ``pos``, or with no columns) holds the positions' rounding
+    residuals: with columns the drift is compensated (``kick_drift_compensated``)."""
     dim = pos.shape[0]
+    comp = perr.shape[1] > 0
     vmax = 0.0
     amax = 0.0
     bad = 0
@@ -155,7 +158,11 @@ def integrate(n, pos, vel, acc, dt, lo, hi, stats):
         out = 0
         for a in range(dim):
             ai = acc[a, i]
-            xi, vi = kick_drift(pos[a, i], vel[a, i], ai, dt)
+            if comp:
+                xi, ei, vi = kick_drift_compensated(pos[a, i], perr[a, i], vel[a, i], ai, dt)
+                perr[a, i] = ei
+            else:
+                xi, vi = kick_drift(pos[a, i], vel[a, i], ai, dt)
             vel[a, i] = vi
             pos[a, i] = xi
             v2 += vi * vi

@@ -22,7 +22,7 @@ from numba import config, from_dtype
 
 from .._skeleton import body_arguments, skeleton_source
 from ..loops.traversal import particle_cell
-from ..physics.integrate import kick_drift
+from ..physics.integrate import kick_drift, kick_drift_compensated
 from ._compat import import_numba_cuda
 from .fast_launch import RawLauncher
 
@@ -371,7 +371,7 @@ def _integrate_kernel(dtype):
     one = np.dtype(dtype).type(1)
 
     @cuda.jit
-    def kernel(n, pos, vel, acc, dt, lo, hi, stats):
+    def kernel(n, pos, vel, acc, dt, lo, hi, stats, perr):
         sv = cuda.shared.array(TPB, dtype=nbt)
         sa = cuda.shared.array(TPB, dtype=nbt)
         sb = cuda.shared.array(TPB, dtype=nbt)
@@ -381,9 +381,15 @@ def _integrate_kernel(dtype):
         a2 = zero
         out = zero
         if i < n:
+            comp = perr.shape[1] > 0
             for a in range(pos.shape[0]):
                 ai = acc[a, i]
-                xi, vi = kick_drift(pos[a, i], vel[a, i], ai, dt)
+                if comp:
+                    xi, ei, vi = kick_drift_compensated(pos[a, i], perr[a, i], vel[a, i],
+                                                        ai, dt)
+                    perr[a, i] = ei
+                else:
+                    xi, vi = kick_drift(pos[a, i], vel[a, i], ai, dt)
                 vel[a, i] = vi
                 pos[a, i] = xi
                 v2 += vi * vi
@@ -411,12 +417,12 @@ def _integrate_kernel(dtype):
     return RawLauncher(kernel, "integrate")
 
 
-def integrate(n, pos, vel, acc, dt, lo, hi, stats):
+def integrate(n, pos, vel, acc, dt, lo, hi, stats, perr):
     """Symplectic Euler and the step statistics [max |v|^2, max |a|^2, particles outside
-    [lo, hi) or NaN], as ``sphnumba.cpu.integrate``."""
+    [lo, hi) or NaN], compensated where ``perr`` has columns, as ``sphnumba.cpu.integrate``."""
     _fill(1, TPB, stats, 0)
     _integrate_kernel(np.dtype(pos.dtype).type)(_blocks(n), TPB, n, pos, vel, acc, dt, lo, hi,
-                                                stats)
+                                                stats, perr)
 
 
 @cache
@@ -539,7 +545,7 @@ def raw_kernels(dtype) -> dict:
         "copy_prefix_scalar": (_copy_prefix_scalar.kernel.py_func, (t.int64, sca, sca)),
         "copy_prefix_int": (_copy_prefix_scalar.kernel.py_func, (t.int64, i32, i32)),
         "integrate": (_integrate_kernel(np.dtype(dtype).type).kernel.py_func,
-                      (t.int64, vec, vec, vec, f, sca, sca, sca)),
+                      (t.int64, vec, vec, vec, f, sca, sca, sca, vec)),
         "sum_and_max": (_sum_max_kernel(np.dtype(dtype).type).kernel.py_func, (sca, t.int64, sca)),
         "max_pair": (_max_pair_kernel(np.dtype(dtype).type).kernel.py_func,
                      (sca, sca, t.int64, sca)),

@@ -11,7 +11,7 @@ neighbourhood, bounded so that no pressure mode of its lattice grows (the 3D cas
 
 Signatures::
 
-    predict_positions(i, dt, pos, vel, acc, acc_p, pos_pred)
+    predict_positions(i, dt, pos, pos_err, vel, acc, acc_p, pos_pred)
     correct(i, prm, delta, pos_pred, m, p, p_new, err, gf, gi, rank, ca, cb,
             bpos, bpsi, bca, bcb)
 """
@@ -29,12 +29,19 @@ from .traversal import make_traversal
 
 @cache
 def make_predict_positions_body(dim: int, dtype: type):
-    """x* = x + dt (v + dt (a_adv + a_p)) [m] into ``pos_pred`` (one body per dtype)."""
+    """x* = x + dt (v + dt (a_adv + a_p)) [m] into ``pos_pred`` (one body per dtype).
+    With the compensated drift (``pos_err`` has columns) its residual joins the drift, so
+    that x* is the position the step will store: the pressure corrects the density
+    where the particles will be, not one rounding away."""
 
     @physics
-    def predict_positions(i, dt, pos, vel, acc, acc_p, pos_pred):
+    def predict_positions(i, dt, pos, pos_err, vel, acc, acc_p, pos_pred):
+        comp = pos_err.shape[1] > 0
         for a in range(dim):
-            pos_pred[a, i] = pos[a, i] + dt * (vel[a, i] + dt * (acc[a, i] + acc_p[a, i]))
+            drift = dt * (vel[a, i] + dt * (acc[a, i] + acc_p[a, i]))
+            if comp:
+                drift += pos_err[a, i]
+            pos_pred[a, i] = pos[a, i] + drift
 
     return predict_positions
 

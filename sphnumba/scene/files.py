@@ -27,7 +27,7 @@ last axis up)::
                  nozzle size (radius [m] in 3D, width [m] in 2D)
     [run]        t_end [s] (required), solver, backend, neighbours, dtype, dt, cfl,
                  force_cfl, max_dt, density, skin, rebuild_every, reorder_every,
-                 clamp_negative_pressure, lattice_normalise, shifting
+                 clamp_negative_pressure, lattice_normalise, shifting, compensated
     [run.output] path (relative to this file), format ("hdf5"), every [s]
     [run.solver_options]  keyword options of the solver's constructor
 
@@ -652,6 +652,7 @@ COMMENTS = {
     "run.density": ", ".join(DENSITY),
     "run.skin": "neighbour-list skin [m]",
     "run.shifting": "particle shifting coefficient (0 = off; no free surface)",
+    "run.compensated": "compensated (Kahan) position update (default: off)",
     "run.output.path": "relative to this file",
     "run.output.every": "simulated seconds between frames",
 }

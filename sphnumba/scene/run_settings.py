@@ -47,6 +47,7 @@ class RunSettings:
     clamp_negative_pressure: bool = _SIM_DEFAULTS["clamp_negative_pressure"]
     lattice_normalise: bool = _SIM_DEFAULTS["lattice_normalise"]
     shifting: float = _SIM_DEFAULTS["shifting"]
+    compensated: bool | None = _SIM_DEFAULTS["compensated"]
     solver_options: dict = field(default_factory=dict)
     output: str | None = None
     output_format: str = "hdf5"
@@ -78,6 +79,8 @@ class RunSettings:
         boolean("run.clamp_negative_pressure", self.clamp_negative_pressure)
         boolean("run.lattice_normalise", self.lattice_normalise)
         put("shifting", real("run.shifting", self.shifting, 0.0, 20.0))
+        if self.compensated is not None:
+            boolean("run.compensated", self.compensated)
         put("solver_options", _solver_options(self.solver, self.solver_options))
         if self.output is not None:
             put("output", string("run.output.path", os.fspath(self.output)

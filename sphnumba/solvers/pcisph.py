@@ -144,8 +144,8 @@ class PCISPH(IncompressibleSolver):
         it = 0
         while True:
             it += 1
-            self.predict_positions(f.n, dt, f["pos"], f["vel"], f["acc"], self.acc_p,
-                                   self.pos_pred)
+            self.predict_positions(f.n, dt, f["pos"], s.position_residual(), f["vel"],
+                                   f["acc"], self.acc_p, self.pos_pred)
             self.correct(f.n, s.prm, delta, self.pos_pred, f["m"], f["p"], self.p_new,
                          self.err, *grid, *walls)
             mean, top = self.errors()
