@@ -33,9 +33,19 @@ def typed(dtype: type, *values: float) -> tuple:
     return tuple(dt(v) for v in values)
 
 
-def cpu_kernel_options(fastmath: bool | None = None) -> dict:
+def cpu_kernel_options(fastmath: bool | None = None, parallel: bool | None = None) -> dict:
     """Options for CPU loop skeletons: parallel, optionally fastmath (opt-in through
-    ``SPHNUMBA_FASTMATH=1``, measured in docs/performance.md)."""
+    ``SPHNUMBA_FASTMATH=1``, measured in docs/performance.md). ``SPHNUMBA_CPU_PARALLEL=0``
+    compiles the loops serially: the same loops (each body writes only its own particle,
+    so the results are bit for bit those of the parallel loops, tested in
+    tests/test_cpu_parallel.py) in about half the compile time, for processes that share
+    the cores anyway (the test suite's workers)."""
     if fastmath is None:
         fastmath = os.environ.get("SPHNUMBA_FASTMATH", "0") == "1"
-    return {"parallel": True, "fastmath": fastmath, "nogil": True}
+    if parallel is None:
+        flag = os.environ.get("SPHNUMBA_CPU_PARALLEL", "1")
+        if flag not in ("0", "1"):
+            raise ValueError(f"SPHNUMBA_CPU_PARALLEL={flag!r}: use 1 (parallel loops, the "
+                             "default) or 0 (serial loops)")
+        parallel = flag == "1"
+    return {"parallel": parallel, "fastmath": fastmath, "nogil": True}

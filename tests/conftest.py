@@ -13,12 +13,20 @@ SIMULATOR = os.environ.get("NUMBA_ENABLE_CUDASIM") == "1"
 if os.environ.get("PYTEST_XDIST_WORKER"):
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+# The suite compiles the CPU loops serially, here and in the subprocesses it starts:
+# compiling is most of its time, and numba's parallel loops compile about twice as long
+# (tests/test_neighbour_lists.py: 171 s parallel, 73 s serial, session 18). The parallel
+# loops give the same bits (tests/test_cpu_parallel.py). SPHNUMBA_CPU_PARALLEL=1 runs the
+# suite on the parallel loops.
+os.environ.setdefault("SPHNUMBA_CPU_PARALLEL", "0")
+
 
 #: the test files that take longest on 2 cores (CPU pass, then simulator pass), longest
 #: first. ``pytest -n auto --dist loadfile`` runs each file on one worker and hands out
 #: files in collection order: starting the long ones first lets the workers end together.
 LONGEST_FIRST = ("test_validation.py", "test_cuda_backend.py", "test_neighbour_lists.py",
-                 "test_checkpoint.py", "test_solvers.py", "test_cuda_compile.py",
+                 "test_checkpoint.py", "test_cpu_parallel.py", "test_solvers.py",
+                 "test_cuda_compile.py",
                  "test_periodic.py", "test_emitters.py", "test_bench_tables.py")
 
 

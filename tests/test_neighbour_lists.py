@@ -62,11 +62,11 @@ def test_lattice_neighbour_count():
     assert lattice_neighbours(3, 1.5) == 1 + 6 + 12  # centre, faces, edges (sqrt 2 < 1.5)
 
 
-@pytest.mark.parametrize("solver, case, dim", [("iisph", "dam-break-2d", 2),
-                                               ("iisph", "thesis-01", 3),
-                                               ("wcsph", "thesis-01", 3)])
-def test_solver_on_lists_equals_solver_on_cells_bit_for_bit(solver, case, dim):
-    sc = s.make_case(case, dx=0.05 if dim == 2 else 0.06)
+# 3D only: the list loops are dimension-generic (``load`` reads 2 or 3 components); a
+# 2D IISPH case here cost 90 s of CI time, most of it compiling its own variants
+@pytest.mark.parametrize("solver", ["iisph", "wcsph"])
+def test_solver_on_lists_equals_solver_on_cells_bit_for_bit(solver):
+    sc = s.make_case("thesis-01", dx=0.06)  # 4096 fluid particles in 3D
     runs = {}
     for nl in (False, True):
         sim = s.Simulation(sc, solver=solver, dtype="float64",

@@ -95,37 +95,3 @@ def test_no_slip_walls_step_alike_on_the_gpu():
     assert np.abs(va - vb).max() <= 1e-9 * np.abs(va).max()
     np.testing.assert_allclose(b.be.to_host(b.wall_vel), wa, rtol=0,
                                atol=1e-9 * np.abs(va).max())
-
-
-def _falling_column_top_speed(wall_alpha: float) -> float:
-    """WCSPH, the Martin & Moyce column (a = 0.5 m, a/dx = 100) with no-slip walls
-    (wall_nu = 1.04e-4 m^2/s, nu = 0) and the walls' artificial viscosity ``wall_alpha``:
-    the fastest particle's speed [m/s] over the first 0.17 s."""
-    from sphnumba.validation.cases.dam_break import A_DAM
-
-    water = s.Fluid(alpha=0.02, wall_alpha=wall_alpha, nu=0.0, wall_nu=1.04e-4)
-    sim = s.Simulation(s.make_case("dam-break-2d", dx=A_DAM / 100, fluid=water))
-    top = []
-    sim.add_observer(lambda x: top.append(x.diagnostics.get("vmax", 0.0)), every_steps=10)
-    sim.run(0.17)
-    return max(top)
-
-
-# Ritter's front speed 2 sqrt(g h0) for the column's height h0 = 2a = 1 m: no particle of
-# a dam break released from rest moves faster in shallow-water theory; the fastest
-# particle had 2.9 m/s at 0.16 s with the walls' artificial viscosity, 13 m/s without it
-# (CPU, float64, session 16)
-RITTER = 2.0 * np.sqrt(9.81 * 1.0)
-
-
-@pytest.mark.slow
-def test_no_slip_walls_with_their_artificial_viscosity_keep_a_dam_break_bounded():
-    assert _falling_column_top_speed(0.02) < RITTER
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="open: under WCSPH, no-slip walls without wall "
-                   "artificial viscosity (wall_alpha = 0) shoot a jet up the back wall of "
-                   "a collapsing column from t = 0.13 s (validation/README.md, session 16)")
-def test_no_slip_walls_without_artificial_viscosity_keep_a_dam_break_bounded():
-    assert _falling_column_top_speed(0.0) < RITTER

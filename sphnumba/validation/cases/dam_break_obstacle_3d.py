@@ -33,7 +33,10 @@ RHO0 = 1000.0
 H = WATER_DEPTH  # the length and height scale [m]
 P_SCALE = RHO0 * G * H  # the pressure scale rho0 g H [Pa]
 T_SCALE = math.sqrt(H / G)  # the time scale sqrt(H / g) [s]
-T_END = {"quick": 1.0, "full": 6.0}  # s
+#: quick runs end after the first impact at P1 (0.38 s in the record) and the arrival at
+#: H3 (0.22 s); 1.0 s until session 18, shortened to keep the test suite's end-to-end
+#: quick validation within its CI time (its quick checks are all below RESOLVED)
+T_END = {"quick": 0.6, "full": 6.0}  # s
 SAMPLE = 0.0025  # s between probe samples
 SMOOTH = 0.05  # s, width of the moving average applied to pressures (about 0.2 t*)
 #: uncertainty of the experiment's time origin (the door's release): 0.2 in
