@@ -22,9 +22,7 @@
 source "$(dirname "$0")/gpu_setup.sh"
 for part in $(echo "$what" | grep -o .); do
   case "$part" in
-    t) timeout 200 python -m pytest -q -m "cuda or gpu" -n 8 -rfE --tb=short \
-         -p no:cacheprovider > "$OUT/cuda-tests.txt" 2>&1
-       echo "== tests exit $?"; grep -E "^(FAILED|ERROR)|passed|failed" "$OUT/cuda-tests.txt" | tail -10 ;;
+    t) cuda_tests ;;
     w) [ "$(left)" -lt 120 ] && { echo "== viscous wcsph skipped"; continue; }
        timeout $(( $(left) - 5 )) python benchmarks/wall_friction.py --backend cuda \
          --case dam-break-2d --wall-alpha 0.02 --nu 2.6e-5 --solver wcsph \

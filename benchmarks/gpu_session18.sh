@@ -10,9 +10,7 @@
 source "$(dirname "$0")/gpu_setup.sh"
 for part in $(echo "$what" | grep -o .); do
   case "$part" in
-    t) timeout 200 python -m pytest -q -m "cuda or gpu" -n 8 -rfE --tb=short \
-         -p no:cacheprovider > "$OUT/cuda-tests.txt" 2>&1
-       echo "== tests exit $?"; grep -E "^(FAILED|ERROR)|passed|failed" "$OUT/cuda-tests.txt" | tail -10 ;;
+    t) cuda_tests ;;
     f) for solver in iisph pcisph; do
          for comp in true false; do
            [ "$(left)" -lt 60 ] && { echo "== poiseuille $solver $comp skipped"; continue; }

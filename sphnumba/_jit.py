@@ -33,7 +33,7 @@ def typed(dtype: type, *values: float) -> tuple:
     return tuple(dt(v) for v in values)
 
 
-def cpu_kernel_options(fastmath: bool | None = None, parallel: bool | None = None) -> dict:
+def cpu_kernel_options(fastmath: bool | None = None) -> dict:
     """Options for CPU loop skeletons: parallel, optionally fastmath (opt-in through
     ``SPHNUMBA_FASTMATH=1``, measured in docs/performance.md). ``SPHNUMBA_CPU_PARALLEL=0``
     compiles the loops serially: the same loops (each body writes only its own particle,
@@ -42,10 +42,8 @@ def cpu_kernel_options(fastmath: bool | None = None, parallel: bool | None = Non
     the cores anyway (the test suite's workers)."""
     if fastmath is None:
         fastmath = os.environ.get("SPHNUMBA_FASTMATH", "0") == "1"
-    if parallel is None:
-        flag = os.environ.get("SPHNUMBA_CPU_PARALLEL", "1")
-        if flag not in ("0", "1"):
-            raise ValueError(f"SPHNUMBA_CPU_PARALLEL={flag!r}: use 1 (parallel loops, the "
-                             "default) or 0 (serial loops)")
-        parallel = flag == "1"
-    return {"parallel": parallel, "fastmath": fastmath, "nogil": True}
+    flag = os.environ.get("SPHNUMBA_CPU_PARALLEL", "1")
+    if flag not in ("0", "1"):
+        raise ValueError(f"SPHNUMBA_CPU_PARALLEL={flag!r}: use 1 (parallel loops, the "
+                         "default) or 0 (serial loops)")
+    return {"parallel": flag == "1", "fastmath": fastmath, "nogil": True}

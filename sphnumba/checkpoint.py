@@ -293,17 +293,7 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
     return out
 
 
-#: fields a checkpoint may lack, restored as zeros: the compensated drift's residual
-#: (``Simulation(compensated=...)``), which checkpoints before it did not hold
-OPTIONAL_FIELDS = ("pos_err",)
-
-
 def _load_set(pset, saved: dict, path: Path) -> None:
-    for name in OPTIONAL_FIELDS:
-        if name in pset.fields and name not in saved:
-            info, k = pset.info(name), np.shape(saved["pos"])[-1]
-            saved = {**saved, name: np.zeros((pset.dim, k) if info.vector else (k,),
-                                             info.dtype)}
     if set(saved) != set(pset.fields):
         raise CheckpointError(f"{path}: the {pset.name} fields {sorted(saved)} of the "
                               f"checkpoint differ from this simulation's {sorted(pset.fields)} "

@@ -326,7 +326,7 @@ class Simulation:
         if self.checkpointer is not None:  # last, so that it saves the observers' new state
             self.checkpointer.after_notify(self)
 
-    def position_residual(self):
+    def position_residual(self) -> object:
         """The compensated drift's residual [m] (the fluid's ``pos_err``, shaped like
         ``pos``), or an array with no columns without compensation: what the integrator
         and PCISPH's position prediction take. Fetch it anew each step: sorts swap the

@@ -82,17 +82,20 @@ def test_residual_follows_the_sort_and_stays_below_half_an_ulp():
     assert np.all(np.abs(err) <= np.spacing(np.abs(pos)) / 2)
 
 
-def test_checkpoint_without_the_residual_restores_it_as_zero(tmp_path):
+def test_restart_restores_the_residual_and_steps_on_alike(tmp_path):
     sim = _sim(dtype="float32", compensated=True)
     for _ in range(5):
         sim.step()
-    path = tmp_path / "old.h5"
+    path = tmp_path / "mid.h5"
     sim.checkpoint(path)
-    with h5py.File(path, "r+") as f:  # as written before the compensated drift
-        order = [k for k in json.loads(f["fluid"].attrs["order"]) if k != "pos_err"]
-        del f["fluid"]["pos_err"]
-        f["fluid"].attrs["order"] = json.dumps(order)
+    with h5py.File(path, "r") as f:  # the residual is part of the saved state
+        assert "pos_err" in json.loads(f["fluid"].attrs["order"])
     b = s.Simulation.resume(path)
-    assert np.all(b.fluid.host("pos_err") == 0)
-    assert np.array_equal(b.fluid.host("pos"), sim.fluid.host("pos"))
-    b.step()
+    assert b.compensated
+    for name in ("pos", "pos_err"):
+        assert b.fluid.host(name).tobytes() == sim.fluid.host(name).tobytes(), name
+    for _ in range(5):
+        sim.step()
+        b.step()
+    for name in ("pos", "pos_err", "vel"):
+        assert b.fluid.host(name).tobytes() == sim.fluid.host(name).tobytes(), name
