@@ -334,8 +334,8 @@ def _make(dim: int) -> Case:
     # H/dx = 20 / 40 / 60: WCSPH 0.43 / 0.22 / 0.19 %, PCISPH 0.64 / 0.50 / 0.47 %, IISPH
     # 0.43 / 0.18 / 0.16 %); in 3D the quick runs reach 0.66 / 1.32 / 0.90 % at H/dx = 16,
     # of which 0.64 % is the interpolant's cut support at the floor and surface, a cost
-    # that shrinks with dx; the density error (WCSPH) is within its tolerance from
-    # H/dx = 40 in 2D
+    # that shrinks with dx; the density error (WCSPH) is within its tolerance at the
+    # quick runs' H/dx = 60 in 2D (a quick run ending at 40 read 6.2e-5 against 5e-5)
     resolved = 40
     # c0 follows from the fall height (1 m) alone, the same at every resolution
     c0 = s.make_case(f"hydrostatic-tank-{dim}d").speed_of_sound()
