@@ -129,7 +129,7 @@ def test_hydrostatic_tank_bottom_pressure_cpu_equals_gpu():
 
 
 @pytest.mark.parametrize("dtype", ["float32", "float64"])
-@pytest.mark.parametrize("solver", ["pcisph", "iisph"])
+@pytest.mark.parametrize("solver", ["pcisph", "pcisph-adami", "iisph"])
 def test_implicit_solver_step_equals_cpu(solver, dtype):
     if SIM and dtype == "float32":
         pytest.skip("the simulator runs the float64 parity (slow there); float32 on a GPU")
@@ -137,6 +137,8 @@ def test_implicit_solver_step_equals_cpu(solver, dtype):
     # a fixed number of iterations, so both backends do the same work
     k = 3 if SIM else 8
     opts = {"min_iterations": k, "max_iterations": k}
+    if solver == "pcisph-adami":  # the walls' pressure extrapolated after each correction
+        solver, opts = "pcisph", {**opts, "walls": "adami"}
     a = s.Simulation(sc, solver=solver, backend="cpu", dtype=dtype, solver_options=opts)
     b = s.Simulation(sc, solver=solver, backend="cuda", dtype=dtype, solver_options=opts)
     da, db = a.step(), b.step()

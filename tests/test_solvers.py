@@ -164,7 +164,8 @@ def test_time_step_follows_the_flow_speed_not_c0(solver):
      ("iisph", {"relaxation": 1.5}, "relaxation"), ("pcisph", {"relaxation": 0.3}, "no option"),
      ("pcisph", {"pressure_cfl": 0}, "pressure_cfl"), ("iisph", {"pressure_cfl": 3.0},
                                                         "pressure_cfl"),
-     ("iisph", {"pressure_cfl": True}, "pressure_cfl")])
+     ("iisph", {"pressure_cfl": True}, "pressure_cfl"),
+     ("pcisph", {"walls": "mirror"}, "walls"), ("iisph", {"walls": "adami"}, "no option")])
 def test_bad_solver_options_are_refused_before_work(solver, options, match):
     sc = s.make_case("hydrostatic-tank-2d", dx=0.1)
     with pytest.raises(ValueError, match=match):

@@ -286,3 +286,28 @@ def test_the_suite_runs_on_the_cuda_backend():
     o = run_case(CASES["droplet-one-cell"], Setting("iisph", "cuda"), "test", t_end=0.01)
     assert o.passed, o.reason
     assert o.steps > 0
+
+
+def test_pcisph_adami_walls_keep_the_deep_column_at_rest():
+    # PCISPH's default walls (the pair's hydrostatic difference) let this column ring next
+    # to the side walls until a step's solve is halved twice and throws a particle at
+    # 6 m/s (t = 0.154 s; validation/README.md, session 19); with the walls' pressure
+    # extrapolated after every correction it passes every condition of the suite
+    st = Setting("pcisph", options=(("walls", "adami"),))
+    assert st.label == "walls=adami"
+    o = run_case(CASES["deep-column-at-rest"], st, "test")
+    assert o.passed, o.reason
+    assert o.t_reached == pytest.approx(o.t_end) and o.steps > 100
+    assert o.energy_excess <= ENERGY_ALLOWANCE
+    assert o.density_error <= o.tolerance
+
+
+def test_solver_options_of_the_command_are_checked():
+    from sphnumba.validation.stability_report import solver_options
+
+    assert solver_options(["walls=adami", "max_iterations=80"], ["pcisph"]) == (
+        ("walls", "adami"), ("max_iterations", 80))
+    with pytest.raises(ValueError, match="KEY=VALUE"):
+        solver_options(["walls"], ["pcisph"])
+    with pytest.raises(ValueError, match="wcsph have no option 'walls'"):
+        solver_options(["walls=adami"], ["wcsph", "pcisph"])

@@ -88,26 +88,42 @@ class PCISPH(IncompressibleSolver):
     min_iterations (3, as in Solenthaler & Pajarola), pressure_cfl (dt <= pressure_cfl
     h / sqrt(g D0), D0 the starting fluid's depth; default 0.5, None: off), halvings
     (2: a step whose solve misses max_error in max_iterations is solved again, from
-    p = 0, at half the step, up to twice; 0: off)."""
+    p = 0, at half the step, up to twice; 0: off), walls (the walls' pressure in the
+    pressure force: "hydrostatic_mirror", the default, p_b = p_i - rho_i g.(x_i - x_b)
+    per pair; "adami", extrapolated from the fluid after every correction)."""
+
+    #: the values of the option ``walls``
+    WALLS = ("hydrostatic_mirror", "adami")
+
+    @property
+    def wall_model(self) -> str:
+        """The walls' pressure in the pressure acceleration: the option ``walls``."""
+        return self.options["walls"]
 
     name = "pcisph"
     warm_pressure = False
     error_kind = "max"
-    # the hydrostatic difference over the pair makes the wall carry the weight of a
-    # column at rest exactly (wall force / weight 0.973 -> 1.000 at H/dx = 40), which
-    # removes a +7 % bottom-pressure bias of plain mirroring under PCISPH
-    wall_model = "hydrostatic_mirror"
+    # walls "hydrostatic_mirror": the hydrostatic difference over the pair makes the
+    # wall carry the weight of a column at rest exactly (wall force / weight
+    # 0.973 -> 1.000 at H/dx = 40), which removes a +7 % bottom-pressure bias of plain
+    # mirroring under PCISPH. "adami": the walls' pressure extrapolated from the fluid
+    # (Adami et al. 2012, eq. 27) after every correction, what keeps a narrow deep
+    # column at rest (validation/README.md, session 19)
     # halvings 2: the 3D dam break at a/4 (stability case dam-break-3d-long) met the far
     # wall in a step that reached 1.32 % after 50 iterations (66 to reach 1 %) and
     # raised the kinetic energy by 60 % (100 % at 66); the same run at 0.75 x dt
     # passed. A solve from p = 0 depends on dt alone, so the step is solved again at
     # dt / 2 before anything moves
     defaults = {**IncompressibleSolver.defaults, "max_error": 1e-2, "max_iterations": 50,
-                "min_iterations": 3, "halvings": 2}
+                "min_iterations": 3, "halvings": 2, "walls": "hydrostatic_mirror"}
 
     @classmethod
     def validate_options(cls, options: dict) -> None:
         super().validate_options(options)
+        if options["walls"] not in cls.WALLS:
+            raise ValueError(f"walls (the walls' pressure in PCISPH's pressure force) must "
+                             f"be one of {', '.join(map(repr, cls.WALLS))}, got "
+                             f"{options['walls']!r}")
         h = options["halvings"]
         if not isinstance(h, (int, np.integer)) or isinstance(h, bool) or not 0 <= h <= 10:
             raise ValueError(f"halvings (how often a step whose pressure solve misses "
@@ -123,6 +139,9 @@ class PCISPH(IncompressibleSolver):
             dim, feat["dtype"], feat["kernel"], feat["traversal"], feat["has_boundary"],
             **self.pressure_kw))
         self.zero = be.compile_body(make_zero_body(dim, sim.dtype))
+        #: the Adami extrapolation run after every correction (walls "adami"), or None
+        self.wall_extrapolation = (self.compile_wall_pressure()
+                                   if self.wall_model == "adami" else None)
         self.add_scratch("pos_pred", vector=True)
         sc = sim.scene
         k = prototype_stiffness(sc.kernel, dim, sc.h_factor, sc.dx, sim.prm_host[P.G_NORM])
@@ -154,4 +173,6 @@ class PCISPH(IncompressibleSolver):
                 # acc_p and p are those of the prediction whose error was measured
                 return it, mean, top
             self.swap_pressure()
+            # no-op without walls (the body is None)
+            self.update_wall_pressure(self.wall_extrapolation)
             self.pressure_acceleration()

@@ -47,6 +47,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--stability", action="store_true",
                    help="run the stability suite instead (hard cases, CFL and time-step "
                         "sweeps): writes stability.md and stability.csv")
+    p.add_argument("--solver-option", action="append", default=None, metavar="KEY=VALUE",
+                   help="with --stability: a solver option for every run (JSON value, "
+                        "e.g. walls=adami), repeatable; every chosen solver must have it")
 
 
 def _meta(args, solvers: list[str]) -> dict:
@@ -73,6 +76,9 @@ def run_command(args, cases: dict | None = None) -> int:
         from .stability_report import run_stability_command
 
         return run_stability_command(args)
+    if getattr(args, "solver_option", None):
+        raise ValueError("--solver-option applies to --stability only: the validation "
+                         "cases run each solver with the case's own settings")
     registry = cases if cases is not None else all_cases()
     if args.list:
         width = max(len(k) for k in registry)

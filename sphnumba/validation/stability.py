@@ -367,21 +367,24 @@ class Monitor:
 @dataclass(frozen=True)
 class Setting:
     """What a run stresses: ``cfl`` (None: the default 0.25) and ``dt_factor`` on the
-    adaptive time step (see the module docstring)."""
+    adaptive time step (see the module docstring); ``options``: solver options
+    ((name, value) pairs) that every run of the setting passes."""
 
     solver: str
     backend: str = "cpu"
     cfl: float | None = None
     dt_factor: float = 1.0
+    options: tuple = ()
 
     @property
     def label(self) -> str:
-        """'default', 'cfl=1', 'dt x4', ..."""
+        """'default', 'cfl=1', 'dt x4', 'dt x4 walls=adami', ..."""
         parts = []
         if self.cfl is not None:
             parts.append(f"cfl={self.cfl:g}")
         if self.dt_factor != 1.0:
             parts.append(f"dt x{self.dt_factor:g}")
+        parts += [f"{k}={v}" for k, v in self.options]
         return " ".join(parts) or "default"
 
     @property
@@ -397,7 +400,7 @@ def make_simulation(scene, setting: Setting, dtype=None):
     cfl = setting.cfl
     kw = {} if cfl is None else {"cfl": min(cfl, 1.0)}
     sim = sph.Simulation(scene, solver=setting.solver, backend=setting.backend, dtype=dtype,
-                         **kw)
+                         solver_options=dict(setting.options) or None, **kw)
     if cfl is not None and cfl > 1.0:  # past what the constructor accepts
         sim.cfl = float(cfl)
         _restart_time_step(sim)
@@ -709,19 +712,23 @@ class Sweep:
                     None)
 
 
-def sweep_settings(solver: str, backend: str) -> tuple[str, list[Setting]]:
+def sweep_settings(solver: str, backend: str, options: tuple = ()) -> tuple[str, list[Setting]]:
     """The stressed parameter of ``solver`` and its settings in increasing order: the CFL
-    number for weakly compressible solvers, the time-step factor for the others."""
+    number for weakly compressible solvers, the time-step factor for the others (each
+    with the solver ``options``)."""
     if SOLVERS[solver].acoustic_cfl:
-        return "cfl", [Setting(solver, backend, cfl=c) for c in CFL_SWEEP[0]]
-    return "dt_factor", [Setting(solver, backend, dt_factor=k) for k in DT_SWEEP[0]]
+        return "cfl", [Setting(solver, backend, cfl=c, options=options) for c in CFL_SWEEP[0]]
+    return "dt_factor", [Setting(solver, backend, dt_factor=k, options=options)
+                         for k in DT_SWEEP[0]]
 
 
 def run_sweep(case: HardCase, solver: str, backend: str, mode: str = "quick", dtype=None,
-              on_outcome: Callable[[Outcome], None] | None = None) -> Sweep:
+              on_outcome: Callable[[Outcome], None] | None = None,
+              options: tuple = ()) -> Sweep:
     """Every setting of ``solver``'s sweep on ``case`` (all of them: a later setting may
-    pass after an earlier one failed, and the report shows it)."""
-    parameter, settings = sweep_settings(solver, backend)
+    pass after an earlier one failed, and the report shows it), with the solver
+    ``options``."""
+    parameter, settings = sweep_settings(solver, backend, options)
     sw = Sweep(case.name, solver, backend, parameter)
     for st in settings:
         o = run_case(case, st, mode, dtype)

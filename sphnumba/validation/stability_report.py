@@ -181,8 +181,10 @@ def markdown(outcomes: list[Outcome], sweeps: list[Sweep], meta: dict) -> str:
 
 def run_stability(mode: str, solvers: list[str], backends: list[str],
                   cases: list[str] | None = None, on_rows: Callable | None = None,
-                  log: Callable[[str], None] = print) -> tuple[list[Outcome], list[Sweep]]:
-    """Every chosen case for every solver and backend (sweeps on the sweep cases)."""
+                  log: Callable[[str], None] = print,
+                  options: tuple = ()) -> tuple[list[Outcome], list[Sweep]]:
+    """Every chosen case for every solver and backend (sweeps on the sweep cases), every
+    run with the solver ``options`` ((name, value) pairs)."""
     outcomes: list[Outcome] = []
     sweeps: list[Sweep] = []
     for name in cases or list(CASES):
@@ -190,11 +192,11 @@ def run_stability(mode: str, solvers: list[str], backends: list[str],
         for backend in backends:
             for solver in solvers:
                 if case.sweep:
-                    sw = run_sweep(case, solver, backend, mode)
+                    sw = run_sweep(case, solver, backend, mode, options=options)
                     sweeps.append(sw)
                     rows = sw.outcomes
                 else:
-                    o = run_case(case, Setting(solver, backend), mode)
+                    o = run_case(case, Setting(solver, backend, options=options), mode)
                     o.last_safe = o.setting if o.passed else "none"
                     rows = [o]
                 for o in rows:
@@ -207,6 +209,31 @@ def run_stability(mode: str, solvers: list[str], backends: list[str],
                 if on_rows is not None:
                     on_rows(rows)
     return outcomes, sweeps
+
+
+def solver_options(items: list[str], solvers: list[str]) -> tuple:
+    """``--solver-option KEY=VALUE`` items as (name, value) pairs, the value read as JSON
+    (a bare word as a string); every chosen solver must have the option."""
+    import json
+
+    from ..solvers import SOLVERS
+
+    pairs = []
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--solver-option takes KEY=VALUE (e.g. walls=adami), got "
+                             f"{item!r}")
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        lacking = [s for s in solvers if key not in SOLVERS[s].defaults]
+        if lacking:
+            raise ValueError(f"solver(s) {', '.join(lacking)} have no option {key!r}: choose "
+                             f"the solvers that have it with --solver")
+        pairs.append((key, value))
+    return tuple(pairs)
 
 
 def run_stability_command(args) -> int:
@@ -235,6 +262,7 @@ def run_stability_command(args) -> int:
         raise ValueError(f"unknown solver(s) {', '.join(bad)}; registered: {', '.join(SOLVERS)}")
     for b in args.backend:
         get_backend(b)
+    options = solver_options(getattr(args, "solver_option", None) or [], solvers)
     writer = StabilityWriter(args.report, overwrite=args.overwrite)
 
     def log(msg: str) -> None:
@@ -244,12 +272,14 @@ def run_stability_command(args) -> int:
     log(f"validate --stability --{args.mode}: {len(args.case or CASES)} case(s) x "
         f"{len(solvers)} solver(s) x {len(args.backend)} backend(s) -> {args.report}")
     outcomes, sweeps = run_stability(args.mode, solvers, args.backend, args.case,
-                                     on_rows=writer.add, log=log)
+                                     on_rows=writer.add, log=log, options=options)
     meta = dict(mode=args.mode,
                 date=datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
                 host=platform.node(), cpus=os.cpu_count(), python=platform.python_version(),
                 numpy=numpy.__version__, numba=numba.__version__, sphnumba=__version__,
                 elapsed=f"{time.perf_counter() - t0:.0f} s")
+    if options:
+        meta["solver options"] = " ".join(f"{k}={v}" for k, v in options)
     path = writer.finish(outcomes, sweeps, meta)
     failed = [o for o in outcomes if o.claimed and not o.passed]
     for sw in sweeps:
