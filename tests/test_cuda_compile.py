@@ -75,7 +75,7 @@ def test_every_physics_kernel_compiles_without_float64(monkeypatch):
     scenes.append((s.make_case("dam-break-2d", dx=0.1), dict(density="shepard")))
     # the implicit solvers' bodies too (IISPH on lists and on cells)
     for kw in (dict(solver="iisph"), dict(solver="iisph", solver_options={"neighbour_list": False}),
-               dict(solver="pcisph")):
+               dict(solver="pcisph"), dict(solver="pcisph", solver_options={"walls": "adami"})):
         scenes.append((s.make_case("dam-break-3d", dx=0.2), kw))
     seen = _record_bodies(monkeypatch, scenes)
     assert len(seen) >= 14

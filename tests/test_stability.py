@@ -295,9 +295,10 @@ def test_pcisph_adami_walls_keep_the_deep_column_at_rest():
     # extrapolated after every correction it passes every condition of the suite
     st = Setting("pcisph", options=(("walls", "adami"),))
     assert st.label == "walls=adami"
-    o = run_case(CASES["deep-column-at-rest"], st, "test")
+    # to 0.2 s of the test size's 0.3 s: past the default's blow-up, 22 s less of CI
+    o = run_case(CASES["deep-column-at-rest"], st, "test", t_end=0.2)
     assert o.passed, o.reason
-    assert o.t_reached == pytest.approx(o.t_end) and o.steps > 100
+    assert o.t_reached == pytest.approx(0.2) and o.steps > 70
     assert o.energy_excess <= ENERGY_ALLOWANCE
     assert o.density_error <= o.tolerance
 
