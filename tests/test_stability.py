@@ -312,3 +312,5 @@ def test_solver_options_of_the_command_are_checked():
         solver_options(["walls"], ["pcisph"])
     with pytest.raises(ValueError, match="wcsph have no option 'walls'"):
         solver_options(["walls=adami"], ["wcsph", "pcisph"])
+    with pytest.raises(ValueError, match="walls .* must be one of"):
+        solver_options(["walls=mirror"], ["pcisph"])

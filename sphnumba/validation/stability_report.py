@@ -213,7 +213,8 @@ def run_stability(mode: str, solvers: list[str], backends: list[str],
 
 def solver_options(items: list[str], solvers: list[str]) -> tuple:
     """``--solver-option KEY=VALUE`` items as (name, value) pairs, the value read as JSON
-    (a bare word as a string); every chosen solver must have the option."""
+    (a bare word as a string); every chosen solver must have the option and accept the
+    value (ValueError otherwise)."""
     import json
 
     from ..solvers import SOLVERS
@@ -233,6 +234,9 @@ def solver_options(items: list[str], solvers: list[str]) -> tuple:
             raise ValueError(f"solver(s) {', '.join(lacking)} have no option {key!r}: choose "
                              f"the solvers that have it with --solver")
         pairs.append((key, value))
+    # a bad value is refused here, before any run, not as a refused start in every row
+    for name in solvers:
+        SOLVERS[name].validate_options({**SOLVERS[name].defaults, **dict(pairs)})
     return tuple(pairs)
 
 
