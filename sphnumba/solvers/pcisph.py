@@ -142,6 +142,9 @@ class PCISPH(IncompressibleSolver):
         #: the Adami extrapolation run after every correction (walls "adami"), or None
         self.wall_extrapolation = (self.compile_wall_pressure()
                                    if self.wall_model == "adami" else None)
+        if self.wall_extrapolation is not None:
+            # the walls' reading (probes, output) is the same body: compiled once
+            self._wall_reading = self.wall_extrapolation
         self.add_scratch("pos_pred", vector=True)
         sc = sim.scene
         k = prototype_stiffness(sc.kernel, dim, sc.h_factor, sc.dx, sim.prm_host[P.G_NORM])
