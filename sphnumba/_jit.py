@@ -19,12 +19,28 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-__all__ = ["physics", "typed", "cpu_kernel_options"]
+__all__ = ["physics", "typed", "cpu_kernel_options", "inline_option"]
 
 
 def physics(fn: Callable) -> Callable:
-    """Compile ``fn`` as an always-inlined, signature-free numba function."""
-    return njit(inline="always")(fn)
+    """Compile ``fn`` as an always-inlined, signature-free numba function
+    (``SPHNUMBA_INLINE=0``: not inlined by numba, see ``inline_option``)."""
+    return njit(inline=inline_option())(fn)
+
+
+def inline_option() -> str:
+    """Numba's ``inline`` option for the physics functions: ``"always"`` (the default:
+    numba inlines each formula into its loop) or, with ``SPHNUMBA_INLINE=0``, ``"never"``
+    (each formula compiled once and called; LLVM may still inline it). The same results
+    bit for bit (no fast-math, so no contraction across the call; tested in
+    tests/test_cpu_parallel.py); ``"never"`` compiles about a fifth faster and steps up to
+    a fifth slower on the CPU (docs/performance.md), for the test suite, whose time is
+    mostly compiling. Read when a formula module is first imported."""
+    flag = os.environ.get("SPHNUMBA_INLINE", "1")
+    if flag not in ("0", "1"):
+        raise ValueError(f"SPHNUMBA_INLINE={flag!r}: use 1 (numba inlines the formulas, the "
+                         "default) or 0 (it calls them)")
+    return "always" if flag == "1" else "never"
 
 
 def typed(dtype: type, *values: float) -> tuple:

@@ -19,6 +19,14 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
 # loops give the same bits (tests/test_cpu_parallel.py). SPHNUMBA_CPU_PARALLEL=1 runs the
 # suite on the parallel loops.
 os.environ.setdefault("SPHNUMBA_CPU_PARALLEL", "0")
+# ... and, in the CPU pass, the formulas as calls, not inlined by numba
+# (SPHNUMBA_INLINE=0): about a fifth less compile time (tests/test_neighbour_lists.py:
+# 82 s inlined, 68 s called; the CPU pass 13:42 against 16:58, session 20), the same
+# bits (tests/test_cpu_parallel.py). Tests that run long simulations ask for the inlined
+# build in their subprocesses (tests/test_validation.py). The simulator pass keeps the
+# formulas inlined: its kernels run slower on called formulas (3:31 against 4:00-4:25).
+if not SIMULATOR:
+    os.environ.setdefault("SPHNUMBA_INLINE", "0")
 
 
 #: the test files that take longest on 2 cores (CPU pass, then simulator pass), longest

@@ -1,12 +1,15 @@
 """Checkpoint/restart and nothing lost: kills, Ctrl-C, failed steps, full disks.
 
 The command-line runs are a small 2D dam break (200 fluid particles) on one thread:
-the stopped and resumed ones are subprocesses, started together so that their Numba
-compiles overlap; the uninterrupted reference runs in this process meanwhile. Bitwise
+the stopped ones are subprocesses, started together so that their Numba compiles
+overlap; the uninterrupted reference runs in this process meanwhile, and then resumes
+each stopped run (another process than the one that wrote its checkpoint). Bitwise
 equality holds on the CPU backend in float64: every gather sums in a fixed order and
 the only reductions are maxima, so a restored state steps exactly as the original did.
 """
 
+import contextlib
+import io
 import os
 import resource
 import shutil
@@ -137,16 +140,19 @@ def runs(tmp_path_factory):
     for name in ("kill", "int", "full"):  # what each stopped run left behind
         for suffix in (".h5", ".ckpt.h5"):
             shutil.copy(d / f"{name}{suffix}", d / f"{name}-stopped{suffix}")
-    resumed = {name: cli(["resume", d / f"{name}.ckpt.h5", "--quiet"])
-               for name in ("kill", "int", "full")}
     threads = numba.get_num_threads()
     numba.set_num_threads(1)  # as in the subprocesses
     try:
         out["ref"] = {"rc": main(run_args(d / "ref.h5"))}
+        # each stopped run resumed here, in another process than the one that wrote its
+        # checkpoint (as a user resumes), on the loops the reference run compiled
+        for name in ("kill", "int", "full"):
+            err = io.StringIO()
+            with contextlib.redirect_stderr(err):
+                rc = main(["resume", str(d / f"{name}.ckpt.h5"), "--quiet"])
+            out[f"{name}-resumed"] = {"rc": rc, "stderr": err.getvalue()}
     finally:
         numba.set_num_threads(threads)
-    for name, p in resumed.items():
-        out[f"{name}-resumed"] = finish(p)
     out["dir"] = d
     return out
 

@@ -4,6 +4,7 @@ every test that reads it live in this one file, so that ``pytest -n auto --dist 
 runs it once, on one worker."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -22,9 +23,11 @@ def quick_validation(tmp_path_factory):
     slow tests in tests/test_solvers.py): (report folder, its results.json, the command's
     CompletedProcess)."""
     out = tmp_path_factory.mktemp("validate") / "report"
+    # the formulas inlined, as users run them: this run's time is mostly stepping
+    env = dict(os.environ, SPHNUMBA_INLINE="1")
     proc = subprocess.run([sys.executable, "-m", "sphnumba.cli", "validate", "--quick",
                            "--solver", "wcsph", "--report", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=900)
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
     data = json.loads((out / "results.json").read_text()) if (out / "results.json").exists() \
         else None
     return out, data, proc
