@@ -33,9 +33,10 @@ def inline_option() -> str:
     numba inlines each formula into its loop) or, with ``SPHNUMBA_INLINE=0``, ``"never"``
     (each formula compiled once and called; LLVM may still inline it). The same results
     bit for bit (no fast-math, so no contraction across the call; tested in
-    tests/test_cpu_parallel.py); ``"never"`` compiles about a fifth faster and steps up to
-    a fifth slower on the CPU (docs/performance.md), for the test suite, whose time is
-    mostly compiling. Read when a formula module is first imported."""
+    tests/test_cpu_parallel.py); ``"never"`` compiles PCISPH's loops about a quarter
+    faster (the others' about as fast) and steps up to a sixth slower on the CPU (medians;
+    docs/performance.md, sessions 20-21), for the test suite, whose time is mostly
+    compiling. Read when a formula module is first imported."""
     flag = os.environ.get("SPHNUMBA_INLINE", "1")
     if flag not in ("0", "1"):
         raise ValueError(f"SPHNUMBA_INLINE={flag!r}: use 1 (numba inlines the formulas, the "

@@ -135,7 +135,8 @@ def make_boundary_volume_body(dim: int, dtype: type, kernel: str, periodic: tupl
 
 @cache
 def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
-                            clamp_negative: bool, periodic: tuple = ()):
+                            clamp_negative: bool, periodic: tuple = (),
+                            wall_density: str = "tait"):
     """Wall pressure extrapolated from the fluid (Adami, Hu & Adams 2012, eq. 27), for a
     static wall (a_w = 0):
 
@@ -148,8 +149,17 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
     by the next step's density sum, made a delayed feedback that pumped energy into
     fluid between walls (docs/theory/wcsph.md, "Walls"). Signature
     ``(i, prm, bpos, bp, bpr2, pos, rho, p, gf, gi, rank, ca, cb)``.
-    ``periodic``: the axes that wrap around.
+    ``periodic``: the axes that wrap around. ``wall_density``: "tait" (eq. 28, for a
+    fluid whose density follows the Tait equation: WCSPH) or "fluid", the Shepard mean
+    of the neighbouring fluid densities, sum_f rho_f W_wf / sum_f W_wf, for a solver
+    whose density is held near rho0 by its pressure solve rather than tied to the
+    pressure (PCISPH): there eq. 28 would give the wall a density below its
+    neighbours' compressed one, and the wall term p_w / rho_w^2 pushes harder than the
+    fluid's own.
     """
+    if wall_density not in ("tait", "fluid"):
+        raise ValueError(f"wall_density must be 'tait' or 'fluid', got {wall_density!r}")
+    tait = wall_density == "tait"
     f = kernel_shape(kernel, dim, dtype).f
     t = make_traversal(traversal, dim, dtype, periodic)
     load, cell_of, ncells, cell_rank_at, span, more, advance = t.unpack()
@@ -168,6 +178,7 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
         gz = prm[P.GZ]
         sw = zero
         sp = zero
+        sr = zero
         for k in range(ncells):
             r = cell_rank_at(k, cx, cy, cz, gi, rank)
             j, stop = span(ca, cb, r)
@@ -183,13 +194,20 @@ def make_wall_pressure_body(dim: int, dtype: type, kernel: str, traversal: str,
                     w = f(math.sqrt(r2) * inv_h)
                     sw += w
                     sp += (p[j] + rho[j] * (gx * dx + gy * dy + gz * dz)) * w
+                    if not tait:
+                        sr += rho[j] * w
                 j = advance(cb, j)
         pw = zero
         if sw > zero:
             pw = sp / sw
         if clamp_negative and pw < zero:
             pw = zero
-        rw = prm[P.RHO0] * math.pow(pw / prm[P.TAIT_B] + one, inv_gamma)
+        if tait:
+            rw = prm[P.RHO0] * math.pow(pw / prm[P.TAIT_B] + one, inv_gamma)
+        elif sw > zero:
+            rw = sr / sw
+        else:
+            rw = prm[P.RHO0]
         bp[i] = pw
         bpr2[i] = pw / (rw * rw)
 

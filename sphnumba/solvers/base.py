@@ -212,14 +212,16 @@ class Solver:
             self.normalise(f.n, s.prm, f["pos"], f["m"], f["rho_sum"], f["rho"], f["p"], *grid,
                            *walls)
 
-    def compile_wall_pressure(self):
-        """Adami wall-pressure extrapolation (None when the scene has no walls)."""
+    def compile_wall_pressure(self, wall_density: str = "tait"):
+        """Adami wall-pressure extrapolation (None when the scene has no walls);
+        ``wall_density``: how the walls' density in p_w / rho_w^2 is set
+        (``sphnumba.loops.density.make_wall_pressure_body``)."""
         f = self._features()
         if not f["has_boundary"]:
             return None
         body = make_wall_pressure_body(f["dim"], f["dtype"], f["kernel"], f["traversal"],
                                        self.sim.clamp_negative_pressure,
-                                       **self.periodic_kw)
+                                       wall_density=wall_density, **self.periodic_kw)
         return self.sim.be.compile_body(body)
 
     def compile_wall_velocity(self):

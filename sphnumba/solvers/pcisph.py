@@ -90,7 +90,8 @@ class PCISPH(IncompressibleSolver):
     (2: a step whose solve misses max_error in max_iterations is solved again, from
     p = 0, at half the step, up to twice; 0: off), walls (the walls' pressure in the
     pressure force: "hydrostatic_mirror", the default, p_b = p_i - rho_i g.(x_i - x_b)
-    per pair; "adami", extrapolated from the fluid after every correction)."""
+    per pair; "adami", extrapolated from the fluid after every correction, the walls
+    taking the density of the fluid beside them)."""
 
     #: the values of the option ``walls``
     WALLS = ("hydrostatic_mirror", "adami")
@@ -108,7 +109,10 @@ class PCISPH(IncompressibleSolver):
     # 0.973 -> 1.000 at H/dx = 40), which removes a +7 % bottom-pressure bias of plain
     # mirroring under PCISPH. "adami": the walls' pressure extrapolated from the fluid
     # (Adami et al. 2012, eq. 27) after every correction, what keeps a narrow deep
-    # column at rest (validation/README.md, session 19)
+    # column at rest (validation/README.md, session 19), with the walls' density the
+    # Shepard mean of the fluid's beside them, not eq. 28's Tait inverse: PCISPH's fluid
+    # sits up to 1 % compressed whatever its pressure, and the Tait wall, lighter than
+    # that, read the 2D tank's floor 0.49 % low at H/dx = 60 (+0.04 % now; session 21)
     # halvings 2: the 3D dam break at a/4 (stability case dam-break-3d-long) met the far
     # wall in a step that reached 1.32 % after 50 iterations (66 to reach 1 %) and
     # raised the kinetic energy by 60 % (100 % at 66); the same run at 0.75 x dt
@@ -140,7 +144,7 @@ class PCISPH(IncompressibleSolver):
             **self.pressure_kw))
         self.zero = be.compile_body(make_zero_body(dim, sim.dtype))
         #: the Adami extrapolation run after every correction (walls "adami"), or None
-        self.wall_extrapolation = (self.compile_wall_pressure()
+        self.wall_extrapolation = (self.compile_wall_pressure(wall_density="fluid")
                                    if self.wall_model == "adami" else None)
         if self.wall_extrapolation is not None:
             # the walls' reading (probes, output) is the same body: compiled once
