@@ -20,9 +20,10 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
 # suite on the parallel loops.
 os.environ.setdefault("SPHNUMBA_CPU_PARALLEL", "0")
 # ... and, in the CPU pass, the formulas as calls, not inlined by numba
-# (SPHNUMBA_INLINE=0): about a fifth less compile time (tests/test_neighbour_lists.py:
-# 82 s inlined, 68 s called; the CPU pass 13:42 against 16:58, session 20), the same
-# bits (tests/test_cpu_parallel.py). Tests that run long simulations ask for the inlined
+# (SPHNUMBA_INLINE=0): less compile time (session 20's machine:
+# tests/test_neighbour_lists.py 82 s inlined, 68 s called; session 21's, twice as fast:
+# the CPU pass 5:47 inlined, with the PTX checks in-process, 5:31 called), the same bits
+# (tests/test_cpu_parallel.py). Tests that run long simulations ask for the inlined
 # build in their subprocesses (tests/test_validation.py). The simulator pass keeps the
 # formulas inlined: its kernels run slower on called formulas (3:31 against 4:00-4:25).
 if not SIMULATOR:
