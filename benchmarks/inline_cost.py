@@ -92,5 +92,6 @@ def main(argv: list[str] | None = None) -> None:
               f"{on[3]:.1f} ({on[4]:.1f}-{on[5]:.1f}) | {off[3]:.1f} ({off[4]:.1f}-"
               f"{off[5]:.1f}) | {off[3] / on[3]:.2f} |")
 
+
 if __name__ == "__main__":
     main()

@@ -30,7 +30,7 @@ def _walls_density(sim) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     bpos, bp, bpr2 = w.host("pos"), w.host("p"), w.host("pr2")
     f = sim.fields(sort_by_id=False)
     shape = kernel_shape(sc.kernel, sc.dim, np.float64)
-    kernel = np.vectorize(lambda q: shape.f(q))
+    kernel = np.vectorize(shape.f)
     r = np.sqrt(((bpos[:, :, None] - f["pos"][:, None, :]) ** 2).sum(axis=0))
     q = r / sc.h
     wgt = np.where(q < shape.support, kernel(np.minimum(q, shape.support)), 0.0)
